@@ -1,0 +1,5 @@
+import sys
+
+from acganirl.cli import main
+
+sys.exit(main())

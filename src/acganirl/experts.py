@@ -1,0 +1,259 @@
+"""Train experts with the project's own learner, record and ship their demonstrations.
+
+One training run per environment passes through every level of expertise that
+is asked for: when a deterministic evaluation first qualifies for a level, the
+current actor records 40 demonstrations (32 for training, 8 held out) and is
+kept if their mean return meets the level; training goes on to the next level.
+
+Levels (``EXPERT_LEVELS``): the paper's experts ("about 1000, 600 and 850",
+accepted when the mean demonstration return is within 10% of the target), and
+strong experts (Hopper-v5 >= 2500, HalfCheetah-v5 >= 4000). Demonstration
+recording steps are not interactions of any algorithm and are not counted.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import jax
+import numpy as np
+from flax import serialization
+
+from acganirl.config import AgentConfig, TrainConfig, to_dict
+from acganirl.demos import Demonstrations, atomic_write_bytes, from_episodes, load_demos
+from acganirl.envs import make_env
+from acganirl.errors import UserError
+from acganirl.rl.learner import Learner
+from acganirl.rl.policy import HostActor
+from acganirl.rundir import package_versions, write_json
+
+N_DEMOS, N_HELDOUT = 40, 8
+DEMO_SEED_OFFSET = 2_000_000
+"""Demonstration episode i of an expert with seed s starts from ``reset(seed=DEMO_SEED_OFFSET + 1000 * s + i)``."""
+DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / "data"
+
+
+@dataclass(frozen=True)
+class ExpertLevel:
+    """A level of expertise an expert's demonstrations must meet."""
+
+    name: str
+    """Suffix of the shipped set: ``""`` for the paper's level, ``"strong"`` for strong experts."""
+    target: float
+    """Target mean demonstration return."""
+    band: float | None = 0.1
+    """Accept when |mean - target| <= band * |target|; ``None``: accept when mean >= target."""
+
+    def accepts(self, mean_return: float) -> bool:
+        if self.band is None:
+            return mean_return >= self.target
+        return abs(mean_return - self.target) <= self.band * abs(self.target)
+
+    def set_name(self, env_id: str) -> str:
+        return f"{env_id}-{self.name}" if self.name else env_id
+
+
+@dataclass(frozen=True)
+class ExpertRecipe:
+    """How to train an expert for one environment, and the levels to capture on the way."""
+
+    levels: tuple[ExpertLevel, ...]
+    max_steps: int
+    td3: bool = True
+    learning_starts: int = 10_000
+    eval_every: int = 1_000
+
+
+EXPERT_RECIPES: dict[str, ExpertRecipe] = {
+    "InvertedPendulum-v5": ExpertRecipe((ExpertLevel("", 1000.0),), 60_000, td3=False, learning_starts=2_000),
+    "Pendulum-v1": ExpertRecipe((ExpertLevel("", -200.0, band=None),), 60_000, td3=False, learning_starts=2_000),
+    "Hopper-v5": ExpertRecipe((ExpertLevel("", 600.0), ExpertLevel("strong", 2500.0, band=None)), 1_000_000),
+    "HalfCheetah-v5": ExpertRecipe((ExpertLevel("", 850.0), ExpertLevel("strong", 4000.0, band=None)), 1_000_000),
+}
+
+
+def default_recipe(env_id: str, target: float | None) -> ExpertRecipe:
+    if env_id in EXPERT_RECIPES and target is None:
+        return EXPERT_RECIPES[env_id]
+    if target is None:
+        raise UserError(f"no expert recipe for {env_id}: give --target RETURN")
+    return ExpertRecipe((ExpertLevel("", target, band=None),), 1_000_000)
+
+
+# --- expert parameter files ---------------------------------------------------------------------
+def save_expert(path: Path, actor_params, low, high, obs_stats, env_id: str, hidden) -> None:
+    payload = {
+        "env_id": env_id,
+        "hidden": list(hidden),
+        "low": np.asarray(low, np.float32),
+        "high": np.asarray(high, np.float32),
+        "obs_mean": np.asarray(obs_stats[0], np.float32),
+        "obs_std": np.asarray(obs_stats[1], np.float32),
+        "actor_params": jax.device_get(actor_params),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, serialization.msgpack_serialize(payload))
+
+
+def load_expert(path: str | os.PathLike, env_id: str | None = None) -> tuple[HostActor, dict]:
+    """A saved expert as a numpy policy obs -> action, and its metadata."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"expert file {path} does not exist")
+    try:
+        payload = serialization.msgpack_restore(path.read_bytes())
+        meta = {k: payload[k] for k in ("env_id", "hidden")}
+        policy = HostActor(payload["actor_params"], payload["low"], payload["high"],
+                           (payload["obs_mean"], payload["obs_std"]))
+    except Exception as exc:
+        raise UserError(f"expert file {path} is corrupt ({type(exc).__name__})") from None
+    if env_id is not None and meta["env_id"] != env_id:
+        raise UserError(f"expert file {path} is for {meta['env_id']}, not {env_id}")
+    return policy, meta
+
+
+# --- recording ----------------------------------------------------------------------------------
+def record_demos(policy, env_id: str, n_episodes: int, seed: int) -> Demonstrations:
+    """Run ``policy`` deterministically for ``n_episodes`` episodes on a fresh env."""
+    env = make_env(env_id)
+    episodes = []
+    for i in range(n_episodes):
+        obs, _ = env.reset(seed=DEMO_SEED_OFFSET + 1000 * seed + i)
+        rows = {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminated", "truncated")}
+        done = False
+        while not done:
+            action = np.asarray(policy(obs), np.float32)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            for key, value in zip(rows, (obs, action, next_obs, reward, terminated, truncated)):
+                rows[key].append(value)
+            obs, done = next_obs, terminated or truncated
+        episodes.append({k: np.asarray(v) for k, v in rows.items()})
+    env.close()
+    return from_episodes(env_id, episodes)
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+# --- the expert run -----------------------------------------------------------------------------------
+def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_dir: Path = DEFAULT_DATA_DIR,
+                 run_dir: str | None = None, max_steps: int | None = None, progress: bool = True,
+                 resume: bool = False) -> list[dict]:
+    """Train until every level of the recipe is captured (or ``max_steps``); returns the manifest entries."""
+    recipe = default_recipe(env_id, target)
+    config = TrainConfig(
+        env_id=env_id, seed=seed, total_steps=max_steps or recipe.max_steps,
+        agent=AgentConfig(td3=recipe.td3), learning_starts=recipe.learning_starts,
+        eval_every=recipe.eval_every, eval_episodes=5, progress=progress, normalize_obs=False,
+    )
+    pending = list(recipe.levels)
+    entries: list[dict] = []
+    started = time.perf_counter()
+    command = "acganirl " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "acganirl" else " ".join(sys.argv)
+
+    def on_evaluation(learner: Learner, row: dict) -> bool:
+        level = pending[0]
+        if not level.accepts(row["eval_return_mean"]):
+            return False
+        demos = record_demos(learner.policy(), env_id, N_DEMOS, seed)
+        mean = float(demos.returns.mean())
+        if not level.accepts(mean):
+            return False
+        entries.append(ship(learner, level, demos, row, time.perf_counter() - started, data_dir, command))
+        pending.pop(0)
+        return not pending
+
+    if resume:
+        learner = Learner.resume(run_dir, on_evaluation=on_evaluation)
+    else:
+        learner = Learner(config, run_dir=run_dir, on_evaluation=on_evaluation, overwrite=False)
+    learner.run()
+    if pending:
+        raise UserError(f"{env_id}: expert did not reach {pending[0].target} within {config.total_steps} interactions "
+                        f"(best evaluation {max(r['eval_return_mean'] for r in learner.evaluations):.1f})")
+    return entries
+
+
+def ship(learner: Learner, level: ExpertLevel, demos: Demonstrations, row: dict, wall_time: float,
+         data_dir: Path, command: str) -> dict:
+    """Write the expert's parameters, its demonstrations and its manifest entry."""
+    env_id, seed = learner.config.env_id, learner.config.seed
+    name = level.set_name(env_id)
+    demo_path = demos.save(Path(data_dir) / "demos" / f"{name}.npz")
+    expert_path = Path(data_dir) / "experts" / f"{name}.msgpack"
+    save_expert(expert_path, learner.state.actor_params, learner.agent.low, learner.agent.high,
+                learner.normalizer.stats(), env_id, learner.config.agent.hidden)
+    _, _, split = demos.split(N_HELDOUT, seed)
+    entry = {
+        "name": name,
+        "env_id": env_id,
+        "level": level.name or "paper",
+        "target": level.target,
+        "acceptance": (f"|mean - {level.target}| <= {level.band} * |{level.target}|" if level.band is not None
+                       else f"mean >= {level.target}"),
+        "demos": demo_path.name,
+        "demos_sha256": sha256(demo_path),
+        "expert": expert_path.name,
+        "expert_sha256": sha256(expert_path),
+        "n_episodes": demos.n_episodes,
+        "returns": [round(float(r), 3) for r in demos.returns],
+        "lengths": demos.lengths.tolist(),
+        "mean_return": float(demos.returns.mean()),
+        "std_return": float(demos.returns.std()),
+        "split": split,
+        "seed": seed,
+        "demo_seeds": f"reset(seed={DEMO_SEED_OFFSET} + 1000 * {seed} + i), i = 0..{demos.n_episodes - 1}",
+        "command": command,
+        "versions": package_versions(),
+        "training": {
+            "algorithm": "td3" if learner.config.agent.td3 else "ddpg",
+            "interactions": int(row["interactions"]),
+            "eval_return_at_capture": float(row["eval_return_mean"]),
+            "wall_time_s": round(wall_time, 1),
+            "config": to_dict(learner.config),
+        },
+    }
+    update_manifest(Path(data_dir) / "demos" / "manifest.json", entry)
+    return entry
+
+
+def update_manifest(path: Path, entry: dict) -> None:
+    """Add or replace one entry; a lock file keeps concurrent expert runs from losing each other's entries."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        manifest = read_manifest(path) if path.exists() else {"sets": {}}
+        manifest["sets"][entry["name"]] = entry
+        manifest["sets"] = dict(sorted(manifest["sets"].items()))
+        write_json(path, manifest)
+
+
+def read_manifest(path: Path = DEFAULT_DATA_DIR / "demos" / "manifest.json") -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"demonstration manifest {path} does not exist")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise UserError(f"demonstration manifest {path} is not valid JSON ({exc})") from None
+
+
+def shipped(name: str, data_dir: Path = DEFAULT_DATA_DIR) -> tuple[Demonstrations, Demonstrations, dict]:
+    """(train, held-out, manifest entry) of a shipped set, e.g. ``shipped("Hopper-v5")``; checks its sha256."""
+    manifest = read_manifest(Path(data_dir) / "demos" / "manifest.json")
+    if name not in manifest["sets"]:
+        raise UserError(f"no shipped demonstrations named {name!r}; shipped: {', '.join(manifest['sets'])}")
+    entry = manifest["sets"][name]
+    path = Path(data_dir) / "demos" / entry["demos"]
+    if path.is_file() and sha256(path) != entry["demos_sha256"]:
+        raise UserError(f"demonstration file {path} does not match the sha256 in its manifest")
+    demos = load_demos(path, env_id=entry["env_id"])
+    return demos.select(entry["split"]["train"]), demos.select(entry["split"]["heldout"]), entry

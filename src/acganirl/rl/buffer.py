@@ -1,0 +1,67 @@
+"""A plain numpy ring replay buffer (host memory; batches go to jit as arrays)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class ReplayBuffer:
+    """Fixed-capacity ring of transitions (s, a, r, s', terminated).
+
+    ``terminated`` marks a true terminal state (bootstrapping stops); a time-limit
+    truncation is not terminal and is stored as ``terminated=False``.
+    """
+
+    FIELDS = ("obs", "actions", "rewards", "next_obs", "terminated")
+
+    def __init__(self, capacity: int, obs_dim: int, action_dim: int):
+        if capacity <= 0:
+            raise ValueError(f"buffer capacity must be positive, got {capacity}")
+        self.capacity = capacity
+        self.obs = np.zeros((capacity, obs_dim), np.float32)
+        self.actions = np.zeros((capacity, action_dim), np.float32)
+        self.rewards = np.zeros((capacity,), np.float32)
+        self.next_obs = np.zeros((capacity, obs_dim), np.float32)
+        self.terminated = np.zeros((capacity,), np.float32)
+        self.cursor = 0
+        self.size = 0
+
+    def add(self, obs, action, reward, next_obs, terminated) -> None:
+        i = self.cursor
+        self.obs[i] = obs
+        self.actions[i] = action
+        self.rewards[i] = reward
+        self.next_obs[i] = next_obs
+        self.terminated[i] = terminated
+        self.cursor = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample_indices(self, rng: np.random.Generator, shape) -> np.ndarray:
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        return rng.integers(0, self.size, size=shape)
+
+    def gather(self, indices: np.ndarray) -> dict[str, np.ndarray]:
+        """The transitions at ``indices`` (any shape), one array per field."""
+        return {name: getattr(self, name)[indices] for name in self.FIELDS}
+
+    def sample(self, rng: np.random.Generator, shape) -> dict[str, np.ndarray]:
+        return self.gather(self.sample_indices(rng, shape))
+
+    # --- checkpointing: only the filled part is saved -------------------------
+    def state_dict(self) -> dict:
+        return {
+            "capacity": self.capacity,
+            "cursor": self.cursor,
+            "size": self.size,
+            **{name: getattr(self, name)[: self.size].copy() for name in self.FIELDS},
+        }
+
+    @classmethod
+    def from_state_dict(cls, state: dict) -> "ReplayBuffer":
+        buffer = cls(state["capacity"], state["obs"].shape[1], state["actions"].shape[1])
+        n = state["size"]
+        for name in cls.FIELDS:
+            getattr(buffer, name)[:n] = state[name]
+        buffer.cursor, buffer.size = state["cursor"], n
+        return buffer

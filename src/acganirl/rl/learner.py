@@ -1,0 +1,336 @@
+"""The thin host shell around the jitted DDPG/TD3 core: collect, update, evaluate, checkpoint.
+
+Schedule (``t`` is the learner's own environment step count):
+
+* every step: act (uniform random before ``learning_starts``, else mu(s) + noise),
+  step the counted env, store the transition;
+* when ``t >= learning_starts`` and ``t % train_every == 0``: one jitted call of
+  ``train_every * updates_per_step`` gradient steps on a batch pre-sampled here;
+* when ``t % eval_every == 0``: a deterministic evaluation on a separate env (not counted);
+* at the first episode end after ``checkpoint_every`` steps: an atomic checkpoint.
+
+Episode ``k`` of a run with seed ``s`` starts from ``reset(seed=episode_seed(s, k))``,
+so the whole run is a function of its seed and a checkpoint at an episode
+boundary needs no simulator state: a resumed run repeats the uninterrupted one
+bit for bit.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import gymnasium as gym
+import jax
+import numpy as np
+from tqdm.auto import tqdm
+
+from acganirl.config import TrainConfig, from_dict, to_dict
+from acganirl.envs import EVAL_SEED_OFFSET, InteractionCounter, evaluate, make_env, space_dims
+from acganirl.errors import NonFiniteLoss, UserError
+from acganirl.rl.buffer import ReplayBuffer
+from acganirl.rl.ddpg import DDPG, ActorCriticState, RewardFn
+from acganirl.rl.noise import make_noise
+from acganirl.rl.normalizer import RunningNormalizer
+from acganirl.rl.policy import HostActor
+from acganirl.rundir import CsvLog, RunDir
+
+METRIC_FIELDS = [
+    "interactions", "learner_steps", "episodes", "eval_return_mean", "eval_return_std", "eval_length_mean",
+    "train_return_recent", "critic_loss", "actor_loss", "q_mean",
+]
+EPISODE_FIELDS = ["interactions", "episode", "return", "length"]
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+
+
+@dataclass
+class LearnerResult:
+    """What a finished run reports (also written to ``result.json``)."""
+
+    interactions: int
+    final_eval_return: float | None
+    best_eval_return: float | None
+    interactions_to_expert: int | None
+    reached_expert: bool
+    wall_time_s: float
+    steps_per_s: float
+    stopped_early: bool
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in self.__dict__.items()}
+
+
+class Learner:
+    """Off-policy RL on one env with the true reward or a learned one.
+
+    >>> learner = Learner(TrainConfig(env_id="Pendulum-v1", total_steps=20_000), run_dir="runs/pendulum")
+    >>> result = learner.run()
+    >>> policy = learner.policy()         # numpy obs -> action, deterministic
+    """
+
+    def __init__(
+        self,
+        config: TrainConfig,
+        env=None,
+        run_dir: str | None = None,
+        reward_fn: RewardFn | None = None,
+        reward_params: Any = None,
+        counter: InteractionCounter | None = None,
+        on_evaluation: Callable[["Learner", dict], bool] | None = None,
+        overwrite: bool = False,
+        _resume: bool = False,
+    ):
+        self.config = config
+        self.counter = counter or InteractionCounter()
+        source = env if env is not None else config.env_id
+        self.env = self.counter.wrap(make_env(source))
+        self.eval_env = make_env(_spec_id(source) if isinstance(source, gym.Env) else source)
+        obs_dim, act_dim = space_dims(self.env)
+        low, high = self.env.action_space.low, self.env.action_space.high
+        self.agent = DDPG(config.agent, obs_dim, low, high, reward_fn=reward_fn)
+        self.reward_params = reward_params
+        self.on_evaluation = on_evaluation
+        self.buffer = ReplayBuffer(min(config.buffer_size, config.total_steps), obs_dim, act_dim)
+        self.normalizer = RunningNormalizer(obs_dim, config.normalize_obs)
+        self.noise = make_noise(config.noise, self.agent.half_range, config.noise_scale, config.ou_theta)
+        self.rng = np.random.default_rng(config.seed)
+        self.state: ActorCriticState = self.agent.init(jax.random.key(config.seed))
+        self.t = 0
+        self.episode = 0
+        self.episode_return = 0.0
+        self.episode_length = 0
+        self.recent_returns: list[float] = []
+        self.last_losses = {"critic_loss": np.nan, "actor_loss": np.nan, "q_mean": np.nan}
+        self.last_checkpoint_t = 0
+        self.evaluations: list[dict] = []
+        self.interactions_to_expert: int | None = None
+        self.stopped_early = False
+        self.finished = False
+        self.wall_time_before = 0.0
+        self._host_actor = None
+        self.run_dir = None
+        self.metrics = self.episodes_log = self.tb = None
+        if run_dir is not None:
+            self.run_dir = RunDir.open_existing(run_dir) if _resume else RunDir.create(run_dir, to_dict(config), overwrite)
+            self.metrics = CsvLog(self.run_dir.path / "metrics.csv", METRIC_FIELDS)
+            self.episodes_log = CsvLog(self.run_dir.path / "episodes.csv", EPISODE_FIELDS)
+        self.obs = self._reset_episode()
+
+    # --- construction from a run directory ------------------------------------------------
+    @classmethod
+    def resume(cls, run_dir: str, env=None, **kwargs) -> "Learner":
+        """Restore a run from its directory: parameters, optimisers, buffer, RNGs, counters."""
+        run = RunDir.open_existing(run_dir)
+        config = from_dict(TrainConfig, run.read_config())
+        checkpoint = run.load_checkpoint()
+        learner = cls(config, env=env, run_dir=run_dir, _resume=True, **kwargs)
+        learner.load_state_dict(checkpoint)
+        return learner
+
+    # --- policy ------------------------------------------------------------------------------
+    def policy(self) -> HostActor:
+        """The current deterministic actor mu_theta as a numpy function obs -> action."""
+        if self._host_actor is None:
+            params = jax.device_get(self.state.actor_params)
+            stats = self.normalizer.stats() if self.config.normalize_obs else None
+            self._host_actor = HostActor(params, self.agent.low, self.agent.high, stats)
+        return self._host_actor
+
+    def _explore(self, obs) -> np.ndarray:
+        if self.t < self.config.learning_starts:
+            return self.rng.uniform(self.agent.low, self.agent.high).astype(np.float32)
+        action = self.policy()(obs) + self.noise(self.rng)
+        return np.clip(action, self.agent.low, self.agent.high).astype(np.float32)
+
+    # --- the loop ------------------------------------------------------------------------------
+    def _reset_episode(self, update_stats: bool = True):
+        self.noise.reset()
+        self.episode_return, self.episode_length = 0.0, 0
+        obs, _ = self.env.reset(seed=episode_seed(self.config.seed, self.episode))
+        if update_stats:
+            self.normalizer.update(obs)
+        return obs
+
+    def step(self) -> bool:
+        """One environment step (and whatever the schedule puts after it). Returns True at an episode end."""
+        cfg = self.config
+        action = self._explore(self.obs)
+        next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        self.buffer.add(self.obs, action, reward, next_obs, terminated)
+        self.normalizer.update(next_obs)
+        self.t += 1
+        self.episode_return += float(reward)
+        self.episode_length += 1
+        self.obs = next_obs
+        episode_over = terminated or truncated
+        if episode_over:
+            self.recent_returns = (self.recent_returns + [self.episode_return])[-10:]
+            if self.episodes_log is not None:
+                self.episodes_log.append({"interactions": self.counter.count, "episode": self.episode,
+                                          "return": self.episode_return, "length": self.episode_length})
+            self.episode += 1
+            self.obs = self._reset_episode()
+        if self.t >= cfg.learning_starts and self.t % cfg.train_every == 0:
+            self.train(round(cfg.train_every * cfg.updates_per_step))
+        if self.t % cfg.eval_every == 0:
+            self.evaluate_and_log()
+        if episode_over and self.run_dir is not None and self.t - self.last_checkpoint_t >= cfg.checkpoint_every:
+            self.save_checkpoint()
+        return episode_over
+
+    def train(self, n_critic_steps: int) -> dict:
+        """One jitted call of ``n_critic_steps`` gradient steps on a freshly sampled batch."""
+        shape = self.agent.batch_shape(n_critic_steps)
+        batch = self.buffer.sample(self.rng, shape)
+        self.state, metrics = self.agent.update(self.state, batch, self.normalizer.stats(), self.reward_params)
+        metrics = {k: float(v) for k, v in jax.device_get(metrics).items()}
+        if not all(np.isfinite(v) for v in metrics.values()):
+            bad = ", ".join(f"{k}={v}" for k, v in metrics.items() if not np.isfinite(v))
+            kept = f"; the last good checkpoint is in {self.run_dir.path}" if self.run_dir and self.run_dir.has_checkpoint() else ""
+            raise NonFiniteLoss(f"non-finite loss at interaction {self.counter.count} ({bad}){kept}")
+        self.last_losses = metrics
+        self._host_actor = None
+        return metrics
+
+    def evaluate_and_log(self) -> dict:
+        cfg = self.config
+        ev = evaluate(self.policy(), self.eval_env, cfg.eval_episodes, cfg.seed + EVAL_SEED_OFFSET)
+        row = {
+            "interactions": self.counter.count,
+            "learner_steps": self.t,
+            "episodes": self.episode,
+            "eval_return_mean": ev.mean,
+            "eval_return_std": ev.std,
+            "eval_length_mean": float(ev.lengths.mean()),
+            "train_return_recent": float(np.mean(self.recent_returns)) if self.recent_returns else np.nan,
+            **self.last_losses,
+        }
+        self.evaluations.append(row)
+        if self.metrics is not None:
+            self.metrics.append(row)
+        if (cfg.expert_return is not None and self.interactions_to_expert is None
+                and ev.mean >= cfg.expert_fraction * cfg.expert_return):
+            self.interactions_to_expert = self.counter.count
+        if self.tb is not None:
+            for key in ("eval_return_mean", "train_return_recent", "critic_loss", "actor_loss", "q_mean"):
+                if np.isfinite(row[key]):
+                    self.tb.add_scalar(key, row[key], self.counter.count)
+        stop = cfg.stop_at_return is not None and ev.mean >= cfg.stop_at_return
+        if self.on_evaluation is not None:
+            stop = bool(self.on_evaluation(self, row)) or stop
+        self.stopped_early = self.stopped_early or stop
+        return row
+
+    def run(self) -> LearnerResult:
+        """Train until the budget is spent (or an evaluation stops the run); checkpoint; report."""
+        cfg = self.config
+        if self.finished:
+            return self.result(0.0, 0.0)
+        if self.run_dir is not None:
+            from tensorboardX import SummaryWriter
+
+            self.tb = SummaryWriter(str(self.run_dir.path / "tb"))
+        start, start_t = time.perf_counter(), self.t
+        bar = tqdm(total=cfg.total_steps, initial=self.t, unit="step", disable=not cfg.progress,
+                   desc=cfg.env_id, dynamic_ncols=True)
+        try:
+            while self.t < cfg.total_steps and not self.stopped_early:
+                self.step()
+                if self.t % 500 == 0 or self.t == cfg.total_steps:
+                    rate = (self.t - start_t) / max(time.perf_counter() - start, 1e-9)
+                    bar.n = self.t
+                    last = self.evaluations[-1]["eval_return_mean"] if self.evaluations else float("nan")
+                    bar.set_postfix(interactions=str(self.counter.count), sps=f"{rate:.0f}", eval_return=f"{last:.1f}")
+                    if self.tb is not None:
+                        self.tb.add_scalar("steps_per_s", rate, self.counter.count)
+        finally:
+            bar.close()
+        elapsed = time.perf_counter() - start
+        if self.t % cfg.eval_every != 0 and not self.stopped_early:
+            self.evaluate_and_log()  # the final evaluation at the end of the budget
+        result = self.result(elapsed, (self.t - start_t) / max(elapsed, 1e-9))
+        self.finished = True
+        if self.run_dir is not None:
+            self.save_checkpoint(elapsed)
+            self.run_dir.write_result(result.to_dict())
+            self.tb.close()
+        return result
+
+    def result(self, elapsed: float, rate: float) -> LearnerResult:
+        returns = [row["eval_return_mean"] for row in self.evaluations]
+        return LearnerResult(
+            interactions=self.counter.count,
+            final_eval_return=returns[-1] if returns else None,
+            best_eval_return=max(returns) if returns else None,
+            interactions_to_expert=self.interactions_to_expert,
+            reached_expert=self.interactions_to_expert is not None,
+            wall_time_s=self.wall_time_before + elapsed,
+            steps_per_s=rate,
+            stopped_early=self.stopped_early,
+        )
+
+    # --- checkpoints ------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "agent": jax.device_get(self.state),
+            "buffer": self.buffer.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+            "noise": self.noise.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "t": self.t,
+            "interactions": self.counter.count,
+            "episode": self.episode,
+            "recent_returns": list(self.recent_returns),
+            "last_losses": dict(self.last_losses),
+            "evaluations": list(self.evaluations),
+            "interactions_to_expert": self.interactions_to_expert,
+            "metric_rows": self.metrics.rows if self.metrics else 0,
+            "episode_rows": self.episodes_log.rows if self.episodes_log else 0,
+            "stopped_early": self.stopped_early,
+            "finished": self.finished,
+        }
+
+    def save_checkpoint(self, elapsed: float = 0.0) -> None:
+        """Written only at an episode boundary (or at the end), so the next obs is a fresh reset."""
+        state = self.state_dict()
+        state["wall_time_s"] = self.wall_time_before + elapsed
+        self.run_dir.save_checkpoint(state)
+        self.last_checkpoint_t = self.t
+
+    def load_state_dict(self, state: dict) -> None:
+        try:
+            self.state = jax.tree.map(jax.numpy.asarray, state["agent"])
+            self.buffer = ReplayBuffer.from_state_dict(state["buffer"])
+            self.normalizer.load_state_dict(state["normalizer"])
+            self.noise.load_state_dict(state["noise"])
+            self.rng.bit_generator.state = state["rng"]
+            self.t, self.episode = state["t"], state["episode"]
+            self.counter.count = state["interactions"]
+            self.recent_returns = list(state["recent_returns"])
+            self.last_losses = dict(state["last_losses"])
+            self.evaluations = list(state["evaluations"])
+            self.interactions_to_expert = state["interactions_to_expert"]
+            self.stopped_early = state["stopped_early"]
+            self.wall_time_before = state.get("wall_time_s", 0.0)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise UserError(f"checkpoint does not match this run ({type(exc).__name__}: {exc})") from None
+        self.last_checkpoint_t = self.t
+        if self.metrics is not None:
+            self.metrics.truncate(state["metric_rows"])
+            self.episodes_log.truncate(state["episode_rows"])
+        self._host_actor = None
+        self.finished = state.get("finished", False)
+        self.obs = self._reset_episode(update_stats=False)  # its stats were counted before the checkpoint
+
+
+def _spec_id(env: gym.Env) -> str:
+    """The registered id of an env instance, to make its separate evaluation env."""
+    if env.spec is None:
+        raise UserError("an env instance without a registered spec cannot be copied for evaluation: "
+                        "pass a zero-argument factory instead")
+    return env.spec.id

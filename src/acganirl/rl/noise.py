@@ -1,0 +1,62 @@
+"""Exploration noise on the host: the paper's "random process N" (Alg. 1).
+
+Both processes draw from a numpy ``Generator`` that the run owns and
+checkpoints, and scale by the action half-range, so ``scale`` is unit-free.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class GaussianNoise:
+    """i.i.d. N(0, (scale * half_range)^2) per step."""
+
+    def __init__(self, half_range: np.ndarray, scale: float):
+        self.sigma = scale * np.asarray(half_range, np.float64)
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, rng: np.random.Generator) -> np.ndarray:
+        return self.sigma * rng.standard_normal(self.sigma.shape)
+
+    def state_dict(self) -> dict:
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        pass
+
+
+class OrnsteinUhlenbeckNoise:
+    """x <- x + theta * (0 - x) * dt + sigma * sqrt(dt) * eps, reset to 0 each episode.
+
+    Temporally correlated noise, as in the original DDPG (Lillicrap et al.).
+    """
+
+    def __init__(self, half_range: np.ndarray, scale: float, theta: float = 0.15, dt: float = 1e-2):
+        self.sigma = scale * np.asarray(half_range, np.float64)
+        self.theta, self.dt = theta, dt
+        self.x = np.zeros_like(self.sigma)
+
+    def reset(self) -> None:
+        self.x = np.zeros_like(self.sigma)
+
+    def __call__(self, rng: np.random.Generator) -> np.ndarray:
+        eps = rng.standard_normal(self.sigma.shape)
+        self.x = self.x - self.theta * self.x * self.dt + self.sigma * np.sqrt(self.dt) * eps
+        return self.x.copy()
+
+    def state_dict(self) -> dict:
+        return {"x": self.x.copy()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.x = np.asarray(state["x"], np.float64).copy()
+
+
+def make_noise(kind: str, half_range: np.ndarray, scale: float, ou_theta: float = 0.15):
+    if kind == "gaussian":
+        return GaussianNoise(half_range, scale)
+    if kind == "ou":
+        return OrnsteinUhlenbeckNoise(half_range, scale, ou_theta)
+    raise ValueError(f"unknown exploration noise {kind!r}: use 'gaussian' or 'ou'")

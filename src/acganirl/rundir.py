@@ -1,0 +1,152 @@
+"""A run's folder: the only thing a run writes, and the only thing a resume reads.
+
+::
+
+    RUN_DIR/
+      config.json        the resolved config
+      provenance.json    package versions, git commit, command line, start time
+      metrics.csv        one row per evaluation: interactions, returns, losses, steps/s
+      episodes.csv       one row per training episode: interactions, return, length
+      tb/                TensorBoard events
+      checkpoint.pkl     the latest checkpoint, replaced atomically
+      result.json        written when the run ends: metric 1 and metric 2, wall time
+
+On resume the CSV files are cut back to the rows the checkpoint had seen, so a
+run killed at any moment and resumed writes the same rows as one that never stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import importlib.metadata
+import json
+import os
+import pickle
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+from acganirl.demos import atomic_write_bytes
+from acganirl.errors import UserError
+
+TRACKED_PACKAGES = ("acganirl", "jax", "jaxlib", "flax", "optax", "gymnasium", "mujoco", "numpy")
+
+
+def package_versions(names=TRACKED_PACKAGES) -> dict[str, str]:
+    versions = {"python": platform.python_version()}
+    for name in names:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def git_commit() -> str | None:
+    try:
+        here = Path(__file__).resolve().parent
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def provenance() -> dict:
+    return {
+        "versions": package_versions(),
+        "git_commit": git_commit(),
+        "command": " ".join(sys.argv),
+        "started": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        "host": platform.node(),
+    }
+
+
+def write_json(path: Path, data) -> None:
+    atomic_write_bytes(Path(path), (json.dumps(data, indent=2, default=_json_default) + "\n").encode())
+
+
+def _json_default(value):
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+class CsvLog:
+    """An append-only CSV with a fixed header; ``truncate(n)`` keeps the first n rows."""
+
+    def __init__(self, path: Path, fields: list[str]):
+        self.path, self.fields = Path(path), list(fields)
+        if not self.path.exists():
+            with open(self.path, "w", newline="") as f:
+                csv.writer(f).writerow(self.fields)
+        self.rows = self._count()
+
+    def _count(self) -> int:
+        with open(self.path, newline="") as f:
+            return max(0, sum(1 for _ in f) - 1)
+
+    def append(self, row: dict) -> None:
+        with open(self.path, "a", newline="") as f:
+            csv.DictWriter(f, self.fields, extrasaction="ignore").writerow(row)
+            f.flush()
+        self.rows += 1
+
+    def truncate(self, n_rows: int) -> None:
+        with open(self.path, newline="") as f:
+            lines = f.readlines()[: n_rows + 1]
+        atomic_write_bytes(self.path, "".join(lines).encode())
+        self.rows = n_rows
+
+
+class RunDir:
+    """Paths and writers of one run directory."""
+
+    CHECKPOINT = "checkpoint.pkl"
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+
+    @classmethod
+    def create(cls, path: str | os.PathLike, config: dict, overwrite: bool = False) -> "RunDir":
+        run = cls(path)
+        if run.path.exists() and any(run.path.iterdir()) and not overwrite:
+            raise UserError(f"run directory {run.path} is not empty: use --resume {run.path} or another --run-dir")
+        run.path.mkdir(parents=True, exist_ok=True)
+        write_json(run.path / "config.json", config)
+        write_json(run.path / "provenance.json", provenance())
+        return run
+
+    @classmethod
+    def open_existing(cls, path: str | os.PathLike) -> "RunDir":
+        run = cls(path)
+        if not (run.path / "config.json").is_file():
+            raise UserError(f"{run.path} is not a run directory (no config.json)")
+        return run
+
+    def read_config(self) -> dict:
+        return json.loads((self.path / "config.json").read_text())
+
+    # --- checkpoints --------------------------------------------------------------
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.path / self.CHECKPOINT
+
+    def save_checkpoint(self, state: dict) -> None:
+        """Pickle ``state`` (numpy arrays and plain values) atomically."""
+        atomic_write_bytes(self.checkpoint_path, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def load_checkpoint(self) -> dict:
+        if not self.checkpoint_path.is_file():
+            raise UserError(f"no checkpoint in {self.path} (expected {self.checkpoint_path.name})")
+        try:
+            return pickle.loads(self.checkpoint_path.read_bytes())
+        except Exception as exc:  # a truncated or foreign file
+            raise UserError(f"checkpoint {self.checkpoint_path} is corrupt ({type(exc).__name__})") from None
+
+    def has_checkpoint(self) -> bool:
+        return self.checkpoint_path.is_file()
+
+    def write_result(self, result: dict) -> None:
+        write_json(self.path / "result.json", result)
