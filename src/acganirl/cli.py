@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated
 
 import tyro
+from tyro.conf import Positional
 
 from acganirl.config import TrainConfig
 from acganirl.errors import UserError
@@ -37,6 +38,7 @@ def expert(
     run_dir: Path | None = None,
     resume: bool = False,
     progress: bool = True,
+    level: tuple[str, ...] | None = None,
 ) -> None:
     """Train an expert on the true reward until it meets each level of its recipe; ship parameters and 40 demos.
 
@@ -49,23 +51,25 @@ def expert(
         run_dir: the training run's directory (default: runs/expert-ENV-sSEED).
         resume: continue the run in run_dir from its checkpoint.
         progress: show a progress bar.
+        level: capture only these levels ("paper", "strong"); default: every level of the env's recipe.
     """
     from acganirl.experts import DEFAULT_DATA_DIR, train_expert
 
     run_dir = run_dir or Path("runs") / f"expert-{env}-s{seed}"
     entries = train_expert(env, seed=seed, target=target, data_dir=data_dir or DEFAULT_DATA_DIR,
-                           run_dir=str(run_dir), max_steps=max_steps, progress=progress, resume=resume)
+                           run_dir=str(run_dir), max_steps=max_steps, progress=progress, resume=resume,
+                           levels=level)
     for e in entries:
         print(f"{e['name']}: mean demo return {e['mean_return']:.1f} +- {e['std_return']:.1f} over {e['n_episodes']} "
               f"episodes, captured after {e['training']['interactions']} interactions")
 
 
 def train(
-    config: TrainConfig,
+    config: Annotated[TrainConfig, tyro.conf.OmitArgPrefixes],
     run_dir: Path | None = None,
     resume: Path | None = None,
 ) -> None:
-    """Off-policy RL (DDPG, or TD3 with --config.agent.td3) on the true reward of any continuous-control env.
+    """Off-policy RL (DDPG, or TD3 with --td3) on the true reward of any continuous-control env.
 
     Args:
         config: the run's configuration.
@@ -84,7 +88,7 @@ def train(
           f"run directory {learner.run_dir.path}")
 
 
-def evaluate(expert_file: Path, episodes: int = 10, seed: int = 0) -> None:
+def evaluate(expert_file: Positional[Path], episodes: int = 10, seed: int = 0) -> None:
     """Evaluate a saved expert file deterministically on its environment (not counted as interactions)."""
     from acganirl.envs import EVAL_SEED_OFFSET, evaluate as run_evaluation, make_env
     from acganirl.experts import load_expert
@@ -95,7 +99,7 @@ def evaluate(expert_file: Path, episodes: int = 10, seed: int = 0) -> None:
           f"(length {ev.lengths.mean():.0f})")
 
 
-def demos_info(path: Path, env: str | None = None) -> None:
+def demos_info(path: Positional[Path], env: str | None = None) -> None:
     """Validate a demonstration file and print its episodes' returns and lengths."""
     from acganirl.demos import load_demos
     from acganirl.envs import make_env
@@ -107,7 +111,7 @@ def demos_info(path: Path, env: str | None = None) -> None:
           f"length {demos.lengths.mean():.0f}")
 
 
-def minari_export(path: Path, dataset_id: str, root: Path | None = None) -> None:
+def minari_export(path: Positional[Path], dataset_id: Positional[str], root: Path | None = None) -> None:
     """Write a demonstration file as a local Minari dataset (under ROOT, or Minari's default folder)."""
     from acganirl.demos import load_demos
     from acganirl.minari_io import to_minari
@@ -116,7 +120,7 @@ def minari_export(path: Path, dataset_id: str, root: Path | None = None) -> None
     print(f"wrote Minari dataset {dataset_id} to {location}")
 
 
-def minari_import(dataset_id: str, out: Path, env: str | None = None, root: Path | None = None) -> None:
+def minari_import(dataset_id: Positional[str], out: Positional[Path], env: str | None = None, root: Path | None = None) -> None:
     """Read a local Minari dataset into a demonstration file."""
     from acganirl.minari_io import from_minari
 

@@ -13,6 +13,7 @@ recording steps are not interactions of any algorithm and are not counted.
 
 from __future__ import annotations
 
+import dataclasses
 import fcntl
 import hashlib
 import json
@@ -50,11 +51,25 @@ class ExpertLevel:
     """Target mean demonstration return."""
     band: float | None = 0.1
     """Accept when |mean - target| <= band * |target|; ``None``: accept when mean >= target."""
+    worst: float | None = 0.5
+    """With a band and a positive target: every episode must also return at least ``worst * target``,
+    so that a mediocre expert is consistently mediocre rather than a mix of good runs and failures."""
 
-    def accepts(self, mean_return: float) -> bool:
+    def accepts(self, returns) -> bool:
+        returns = np.atleast_1d(np.asarray(returns, np.float64))
+        mean = returns.mean()
         if self.band is None:
-            return mean_return >= self.target
-        return abs(mean_return - self.target) <= self.band * abs(self.target)
+            return bool(mean >= self.target)
+        consistent = self.worst is None or self.target <= 0 or bool(returns.min() >= self.worst * self.target)
+        return bool(abs(mean - self.target) <= self.band * abs(self.target)) and consistent
+
+    def describe(self) -> str:
+        if self.band is None:
+            return f"mean >= {self.target:g}"
+        rule = f"|mean - {self.target:g}| <= {self.band:g} * {abs(self.target):g}"
+        if self.worst is not None and self.target > 0:
+            rule += f" and every episode >= {self.worst * self.target:g}"
+        return rule
 
     def set_name(self, env_id: str) -> str:
         return f"{env_id}-{self.name}" if self.name else env_id
@@ -146,9 +161,15 @@ def sha256(path: Path) -> str:
 # --- the expert run -----------------------------------------------------------------------------------
 def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_dir: Path = DEFAULT_DATA_DIR,
                  run_dir: str | None = None, max_steps: int | None = None, progress: bool = True,
-                 resume: bool = False) -> list[dict]:
-    """Train until every level of the recipe is captured (or ``max_steps``); returns the manifest entries."""
+                 resume: bool = False, levels: tuple[str, ...] | None = None) -> list[dict]:
+    """Train until every level of the recipe (or those named in ``levels``) is captured; returns the manifest entries."""
     recipe = default_recipe(env_id, target)
+    if levels is not None:
+        known = {lv.name or "paper": lv for lv in recipe.levels}
+        unknown = [name for name in levels if name not in known]
+        if unknown:
+            raise UserError(f"{env_id} has no expert level {unknown[0]!r}; its levels: {', '.join(known)}")
+        recipe = dataclasses.replace(recipe, levels=tuple(lv for name, lv in known.items() if name in levels))
     config = TrainConfig(
         env_id=env_id, seed=seed, total_steps=max_steps or recipe.max_steps,
         agent=AgentConfig(td3=recipe.td3), learning_starts=recipe.learning_starts,
@@ -161,11 +182,10 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
 
     def on_evaluation(learner: Learner, row: dict) -> bool:
         level = pending[0]
-        if not level.accepts(row["eval_return_mean"]):
+        if not level.accepts(row["eval_return_mean"]):  # cheap pre-check on the evaluation's mean
             return False
         demos = record_demos(learner.policy(), env_id, N_DEMOS, seed)
-        mean = float(demos.returns.mean())
-        if not level.accepts(mean):
+        if not level.accepts(demos.returns):
             return False
         entries.append(ship(learner, level, demos, row, time.perf_counter() - started, data_dir, command))
         pending.pop(0)
@@ -197,8 +217,7 @@ def ship(learner: Learner, level: ExpertLevel, demos: Demonstrations, row: dict,
         "env_id": env_id,
         "level": level.name or "paper",
         "target": level.target,
-        "acceptance": (f"|mean - {level.target}| <= {level.band} * |{level.target}|" if level.band is not None
-                       else f"mean >= {level.target}"),
+        "acceptance": level.describe(),
         "demos": demo_path.name,
         "demos_sha256": sha256(demo_path),
         "expert": expert_path.name,

@@ -45,6 +45,8 @@ def to_minari(demos: Demonstrations, dataset_id: str, root: str | os.PathLike | 
     episodes = []
     for e in range(demos.n_episodes):
         ep = demos.episode(e)
+        if not np.array_equal(ep["next_obs"][:-1], ep["obs"][1:]):
+            raise UserError(f"episode {e}: next_obs differs from the following obs, which Minari's format cannot store")
         episodes.append(EpisodeBuffer(
             id=e,
             observations=np.concatenate([ep["obs"], ep["next_obs"][-1:]]),

@@ -277,7 +277,7 @@ class Learner:
     # --- checkpoints ------------------------------------------------------------------------------
     def state_dict(self) -> dict:
         return {
-            "agent": jax.device_get(self.state),
+            "agent": jax.device_get(self.state.replace(key=jax.random.key_data(self.state.key))),
             "buffer": self.buffer.state_dict(),
             "normalizer": self.normalizer.state_dict(),
             "noise": self.noise.state_dict(),
@@ -304,7 +304,8 @@ class Learner:
 
     def load_state_dict(self, state: dict) -> None:
         try:
-            self.state = jax.tree.map(jax.numpy.asarray, state["agent"])
+            agent = jax.tree.map(jax.numpy.asarray, state["agent"])
+            self.state = agent.replace(key=jax.random.wrap_key_data(agent.key))
             self.buffer = ReplayBuffer.from_state_dict(state["buffer"])
             self.normalizer.load_state_dict(state["normalizer"])
             self.noise.load_state_dict(state["noise"])

@@ -1,0 +1,174 @@
+"""Training throughput of the DDPG learner on Hopper-v5, beside the machine's matmul rate and SB3's DDPG.
+
+Setting (the issue's): one update per environment step (one critic step and
+one actor step, no policy delay), batch 256, two hidden layers of 256, plain
+DDPG. ``--train-every`` environment steps are collected between jitted update
+calls, and each call runs that many gradient steps under ``lax.scan``.
+
+Measured in one run, in this order:
+  1. a large float32 matmul (``--matmul-size``) under jit: the machine's dense rate;
+  2. float32 matmuls at the update's own shape (256 x 256 x 256), many per jit call;
+  3. the update alone: ``train_every`` gradient steps per call on a pre-sampled batch,
+     its FLOPs from XLA's cost analysis of one step;
+  4. the full learner (env steps + acting + buffer + updates), steady state after
+     the first compiled call, evaluation off;
+  5. Stable-Baselines3 DDPG at the same setting, in a separate virtual environment
+     (``--sb3-python``), for the same number of steps.
+
+    python benchmarks/throughput.py --sb3-python .venv-sb3/bin/python --out benchmarks/results/throughput.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from acganirl.config import AgentConfig, TrainConfig
+from acganirl.rl.ddpg import DDPG
+from acganirl.rl.learner import Learner
+
+HERE = Path(__file__).resolve().parent
+
+
+def best_of(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def matmul_rate(n: int, repeats: int = 5) -> float:
+    a = jnp.asarray(np.random.default_rng(0).normal(size=(n, n)), jnp.float32)
+    f = jax.jit(lambda x: x @ x)
+    f(a).block_until_ready()
+    return 2 * n**3 / best_of(lambda: f(a).block_until_ready(), repeats) / 1e9
+
+
+def small_matmul_rate(size: int = 256, count: int = 2000) -> float:
+    """Matmuls of the update's shape, chained under one jit call (as the update runs them)."""
+    w = jnp.asarray(np.random.default_rng(0).normal(size=(size, size)) / size, jnp.float32)
+    x = jnp.asarray(np.random.default_rng(1).normal(size=(size, size)), jnp.float32)
+    f = jax.jit(lambda x: jax.lax.fori_loop(0, count, lambda i, h: jnp.tanh(h @ w), x))
+    f(x).block_until_ready()
+    return 2 * size**3 * count / best_of(lambda: f(x).block_until_ready(), 3) / 1e9
+
+
+def update_rate(agent: DDPG, obs_dim: int, act_dim: int, steps_per_call: int, calls: int) -> tuple[float, float]:
+    """(gradient steps per second, GFLOP/s) of the jitted update alone."""
+    rng = np.random.default_rng(0)
+
+    def batch_for(n):
+        shape = agent.batch_shape(n)
+        return {"obs": rng.normal(size=shape + (obs_dim,)).astype(np.float32),
+                "actions": rng.uniform(-1, 1, shape + (act_dim,)).astype(np.float32),
+                "rewards": rng.normal(size=shape).astype(np.float32),
+                "next_obs": rng.normal(size=shape + (obs_dim,)).astype(np.float32),
+                "terminated": np.zeros(shape, np.float32)}
+
+    stats = (np.zeros(obs_dim, np.float32), np.ones(obs_dim, np.float32))
+    state = agent.init(jax.random.key(0))
+    cost = jax.jit(agent._update).lower(state, batch_for(1), stats).compile().cost_analysis()
+    flops_per_step = (cost[0] if isinstance(cost, list) else cost)["flops"]
+    batch = batch_for(steps_per_call)
+    state, m = agent.update(state, batch, stats)
+    jax.block_until_ready(m)
+    start = time.perf_counter()
+    for _ in range(calls):
+        state, m = agent.update(state, batch, stats)
+        jax.block_until_ready(m)
+    elapsed = time.perf_counter() - start
+    steps_per_s = steps_per_call * calls / elapsed
+    return steps_per_s, steps_per_s * flops_per_step / 1e9, flops_per_step
+
+
+def learner_rate(env_id: str, total: int, train_every: int, learning_starts: int) -> dict:
+    cfg = TrainConfig(env_id=env_id, total_steps=total, learning_starts=learning_starts, train_every=train_every,
+                      eval_every=10**9, progress=False, agent=AgentConfig(td3=False, batch_size=256, hidden=(256, 256)))
+    learner = Learner(cfg)
+    while learner.t < learning_starts + train_every:  # random phase and the first (compiling) update call
+        learner.step()
+    t0, n0 = time.perf_counter(), learner.t
+    update_time = 0.0
+    train = learner.train
+
+    def timed_train(n):
+        nonlocal update_time
+        s = time.perf_counter()
+        out = train(n)
+        update_time += time.perf_counter() - s
+        return out
+
+    learner.train = timed_train
+    while learner.t < total:
+        learner.step()
+    elapsed = time.perf_counter() - t0
+    steps = learner.t - n0
+    return {"steps_per_s": steps / elapsed, "steps": steps, "update_share": update_time / elapsed,
+            "host_us_per_step": (elapsed - update_time) / steps * 1e6}
+
+
+def sb3_rate(python: str, env_id: str, total: int, learning_starts: int) -> dict:
+    out = subprocess.run([python, str(HERE / "sb3_ddpg.py"), "--env", env_id, "--total", str(total),
+                          "--learning-starts", str(learning_starts)], capture_output=True, text=True, timeout=3600)
+    if out.returncode != 0:
+        raise SystemExit(f"SB3 benchmark failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--env", default="Hopper-v5")
+    p.add_argument("--steps", type=int, default=10_000, help="measured environment steps (after warm-up)")
+    p.add_argument("--train-every", type=int, default=1_000, help="env steps (= gradient steps) per jit call")
+    p.add_argument("--learning-starts", type=int, default=1_000)
+    p.add_argument("--matmul-size", type=int, default=4096)
+    p.add_argument("--sb3-python", default=None, help="python of a venv with stable-baselines3 and torch==2.13.0")
+    p.add_argument("--out", type=Path, default=None)
+    args = p.parse_args()
+
+    results = {"env": args.env, "batch_size": 256, "hidden": [256, 256], "updates_per_env_step": 1,
+               "env_steps_per_jit_call": args.train_every, "jax": jax.__version__, "devices": str(jax.devices()),
+               "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    results["matmul_gflops_large"] = matmul_rate(args.matmul_size)
+    print(f"float32 matmul {args.matmul_size}^3: {results['matmul_gflops_large']:.0f} GFLOP/s", flush=True)
+    results["matmul_gflops_256"] = small_matmul_rate()
+    print(f"float32 matmul 256^3 (chained): {results['matmul_gflops_256']:.0f} GFLOP/s", flush=True)
+
+    env = __import__("gymnasium").make(args.env)
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    agent = DDPG(AgentConfig(td3=False), obs_dim, env.action_space.low, env.action_space.high)
+    ups, gflops, flops = update_rate(agent, obs_dim, act_dim, args.train_every, max(3, args.steps // args.train_every))
+    results.update(update_steps_per_s=ups, update_gflops=gflops, update_mflop_per_step=flops / 1e6)
+    print(f"update alone: {ups:.0f} gradient steps/s, {flops / 1e6:.0f} MFLOP each, {gflops:.0f} GFLOP/s", flush=True)
+
+    lr = learner_rate(args.env, args.learning_starts + args.train_every + args.steps, args.train_every, args.learning_starts)
+    results["acganirl"] = lr
+    print(f"acganirl learner: {lr['steps_per_s']:.0f} env steps/s (update {lr['update_share']:.0%} of the time, "
+          f"host {lr['host_us_per_step']:.0f} us/step)", flush=True)
+
+    if args.sb3_python:
+        sb3 = sb3_rate(args.sb3_python, args.env, args.learning_starts + args.steps, args.learning_starts)
+        results["sb3"] = sb3
+        results["speedup_vs_sb3"] = lr["steps_per_s"] / sb3["steps_per_s"]
+        print(f"SB3 DDPG: {sb3['steps_per_s']:.0f} env steps/s (torch {sb3['torch']}); "
+              f"acganirl is {results['speedup_vs_sb3']:.2f}x", flush=True)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(results, indent=2) + "\n")
+    print(json.dumps(results))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

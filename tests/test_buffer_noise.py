@@ -1,0 +1,59 @@
+import numpy as np
+import pytest
+
+from acganirl.rl.buffer import ReplayBuffer
+from acganirl.rl.noise import OrnsteinUhlenbeckNoise, make_noise
+from acganirl.rl.normalizer import RunningNormalizer
+
+
+def test_ring_buffer_wraps_around_and_overwrites_oldest():
+    buf = ReplayBuffer(capacity=3, obs_dim=1, action_dim=1)
+    for i in range(5):
+        buf.add([i], [i], i, [i + 1], i == 4)
+    assert buf.size == 3 and buf.cursor == 2
+    # slots hold transitions 3, 4, 2 (0 and 1 were overwritten)
+    np.testing.assert_array_equal(buf.obs[:, 0], [3, 4, 2])
+    np.testing.assert_array_equal(buf.terminated, [0, 1, 0])
+    idx = buf.sample_indices(np.random.default_rng(0), (1000,))
+    assert idx.min() == 0 and idx.max() == 2
+
+
+def test_buffer_samples_only_filled_slots_and_round_trips():
+    buf = ReplayBuffer(capacity=10, obs_dim=2, action_dim=1)
+    for i in range(4):
+        buf.add([i, i], [0.5], 1.0, [i + 1, i + 1], False)
+    batch = buf.sample(np.random.default_rng(1), (2, 50))
+    assert batch["obs"].shape == (2, 50, 2) and batch["obs"].max() <= 3
+    restored = ReplayBuffer.from_state_dict(buf.state_dict())
+    assert restored.size == 4 and restored.cursor == 4 and restored.capacity == 10
+    np.testing.assert_array_equal(restored.next_obs, buf.next_obs)
+    with pytest.raises(ValueError):
+        ReplayBuffer(4, 1, 1).sample_indices(np.random.default_rng(0), (1,))
+
+
+def test_ou_noise_is_correlated_and_resets():
+    noise = OrnsteinUhlenbeckNoise(np.ones(1), scale=0.2, theta=0.15)
+    rng = np.random.default_rng(0)
+    xs = np.array([noise(rng)[0] for _ in range(20_000)])
+    lag1 = np.corrcoef(xs[:-1], xs[1:])[0, 1]
+    assert lag1 > 0.95  # an OU path, not white noise
+    noise.reset()
+    np.testing.assert_array_equal(noise.x, [0.0])
+    gauss = make_noise("gaussian", np.array([2.0]), 0.1)
+    g = np.array([gauss(rng)[0] for _ in range(20_000)])
+    assert abs(g.std() - 0.2) < 0.01 and abs(np.corrcoef(g[:-1], g[1:])[0, 1]) < 0.05
+    with pytest.raises(ValueError):
+        make_noise("pink", np.ones(1), 0.1)
+
+
+def test_running_normalizer_matches_numpy_moments():
+    data = np.random.default_rng(0).normal(3.0, 2.0, size=(1000, 2))
+    norm = RunningNormalizer(2, enabled=True)
+    for chunk in np.array_split(data, 7):
+        norm.update(chunk)
+    mean, std = norm.stats()
+    np.testing.assert_allclose(mean, data.mean(0), rtol=1e-5)
+    np.testing.assert_allclose(std, data.std(0), rtol=1e-4)
+    off = RunningNormalizer(2, enabled=False)
+    off.update(data)
+    assert off.stats()[0].tolist() == [0, 0] and off.stats()[1].tolist() == [1, 1]

@@ -1,0 +1,88 @@
+"""The host loop: interaction counting, no retracing, NaN handling, user envs."""
+
+import gymnasium as gym
+import jax
+import numpy as np
+import pytest
+
+from acganirl.config import AgentConfig, TrainConfig
+from acganirl.envs import InteractionCounter, make_env
+from acganirl.errors import NonFiniteLoss, UserError
+from acganirl.rl.learner import Learner
+
+TINY = dict(total_steps=600, learning_starts=200, train_every=100, eval_every=300, eval_episodes=1,
+            agent=AgentConfig(hidden=(16, 16), batch_size=16), progress=False)
+
+
+def test_counter_counts_training_steps_and_not_evaluation():
+    counter = InteractionCounter()
+    learner = Learner(TrainConfig(env_id="Pendulum-v1", **TINY), counter=counter)
+    result = learner.run()
+    assert counter.count == 600 == result.interactions
+    assert len(learner.evaluations) == 2  # at 300 and 600; its 2 x 200 evaluation steps are not counted
+    other = InteractionCounter(1000)  # a counter shared with other parts of a run keeps counting
+    Learner(TrainConfig(env_id="Pendulum-v1", **TINY), counter=other).run()
+    assert other.count == 1600
+
+
+def test_update_compiles_once():
+    learner = Learner(TrainConfig(env_id="Pendulum-v1", **TINY))
+    learner.run()
+    update = learner.agent.update
+    assert update._cache_size() == 1  # four calls (at 200..600), one trace
+    learner.train(100)
+    learner.train(100)
+    assert update._cache_size() == 1
+    learner.train(50)  # a different number of steps is a different shape: one more, by design
+    assert update._cache_size() == 2
+
+
+@pytest.mark.parametrize("env_id", ["InvertedPendulum-v5", "Hopper-v5", "HalfCheetah-v5", "Pendulum-v1",
+                                    "Walker2d-v5", "Swimmer-v5"])
+def test_every_supported_env_trains(env_id):
+    cfg = TrainConfig(env_id=env_id, **{**TINY, "total_steps": 300, "eval_every": 300})
+    learner = Learner(cfg)
+    learner.config = cfg.replace(eval_episodes=1)
+    learner.eval_env = gym.wrappers.TimeLimit(make_env(env_id), 50)  # keep evaluation short here
+    result = learner.run()
+    assert result.interactions == 300 and np.isfinite(learner.last_losses["critic_loss"])
+
+
+def test_bad_envs_are_user_errors():
+    with pytest.raises(UserError, match="unknown environment 'NoSuchEnv-v0'"):
+        make_env("NoSuchEnv-v0")
+    with pytest.raises(UserError, match="Discrete action space"):
+        make_env("CartPole-v1")
+
+
+def test_user_env_factory_and_custom_reward():
+    """Any Gymnasium env (here a factory) and any reward function of (s, a, s')."""
+    calls = []
+
+    def reward_fn(params, obs, action, next_obs):
+        calls.append(obs.shape)
+        return -params * (action[..., 0] ** 2)
+
+    cfg = TrainConfig(env_id="Pendulum-v1", **TINY)
+    learner = Learner(cfg, env=lambda: gym.make("Pendulum-v1"), reward_fn=reward_fn, reward_params=np.float32(1.0))
+    learner.run()
+    assert calls and calls[0][-1] == 3  # traced once on batches of observations
+    # the critic has learned values of the custom reward (<= 0), not of Pendulum's
+    assert learner.last_losses["q_mean"] <= 0.0
+
+
+def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
+    cfg = TrainConfig(env_id="Pendulum-v1", **{**TINY, "total_steps": 2000, "checkpoint_every": 200})
+
+    def reward_fn(params, obs, action, next_obs):
+        return jax.numpy.where(params > 0, jax.numpy.nan, 0.0) * obs[..., 0]
+
+    learner = Learner(cfg, run_dir=tmp_path / "run", reward_fn=reward_fn, reward_params=np.float32(0.0))
+    for _ in range(1000):
+        learner.step()
+    assert learner.run_dir.has_checkpoint()
+    before = learner.run_dir.checkpoint_path.read_bytes()
+    learner.reward_params = np.float32(1.0)  # the reward turns NaN
+    with pytest.raises(NonFiniteLoss, match="non-finite loss at interaction 1100 .*last good checkpoint"):
+        learner.run()
+    assert learner.run_dir.checkpoint_path.read_bytes() == before

@@ -1,0 +1,48 @@
+"""The shipped experts and demonstrations: present, intact, at their level, and usable."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from acganirl.envs import EVAL_SEED_OFFSET, evaluate, make_env
+from acganirl.experts import DEFAULT_DATA_DIR, EXPERT_RECIPES, N_DEMOS, N_HELDOUT, load_expert, sha256, shipped
+
+MANIFEST = json.loads((DEFAULT_DATA_DIR / "demos" / "manifest.json").read_text())
+REQUIRED = ["InvertedPendulum-v5", "Hopper-v5", "HalfCheetah-v5", "Pendulum-v1", "Hopper-v5-strong", "HalfCheetah-v5-strong"]
+
+
+@pytest.mark.parametrize("name", REQUIRED)
+def test_shipped_set_is_intact_and_meets_its_level(name):
+    assert name in MANIFEST["sets"], f"{name} is not shipped"
+    entry = MANIFEST["sets"][name]
+    for key in ("demos", "expert"):
+        assert sha256(DEFAULT_DATA_DIR / ("demos" if key == "demos" else "experts") / entry[key]) == entry[f"{key}_sha256"]
+    train, heldout, _ = shipped(name)
+    assert train.n_episodes == N_DEMOS - N_HELDOUT and heldout.n_episodes == N_HELDOUT
+    assert not set(entry["split"]["train"]) & set(entry["split"]["heldout"])
+    returns = np.concatenate([train.returns, heldout.returns])
+    np.testing.assert_allclose(np.sort(returns), np.sort(entry["returns"]), atol=1e-2)
+    level = next(lv for lv in EXPERT_RECIPES[entry["env_id"]].levels if lv.set_name(entry["env_id"]) == name)
+    assert level.accepts(returns), (name, returns.mean(), returns.min())
+    for key in ("seed", "command", "versions", "training"):
+        assert key in entry
+    assert entry["training"]["interactions"] > 0 and entry["training"]["wall_time_s"] > 0
+
+
+def test_inverted_pendulum_expert_balances():
+    entry = MANIFEST["sets"]["InvertedPendulum-v5"]
+    policy, meta = load_expert(DEFAULT_DATA_DIR / "experts" / entry["expert"], "InvertedPendulum-v5")
+    ev = evaluate(policy, make_env("InvertedPendulum-v5"), 2, EVAL_SEED_OFFSET)
+    assert ev.mean >= 950
+
+
+def test_demo_command_prints_the_table():
+    proc = subprocess.run([sys.executable, "-m", "acganirl", "demo", "--episodes", "2"], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    for name in REQUIRED:
+        assert f"| {name} " in proc.stdout
+    assert "InvertedPendulum-v5: expert evaluated now over 2 episodes: 1000.0" in proc.stdout
