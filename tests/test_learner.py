@@ -86,3 +86,10 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
     with pytest.raises(NonFiniteLoss, match="non-finite loss at interaction 1100 .*last good checkpoint"):
         learner.run()
     assert learner.run_dir.checkpoint_path.read_bytes() == before
+
+
+def test_bad_config_values_are_user_errors():
+    with pytest.raises(UserError, match="total_steps must be positive"):
+        Learner(TrainConfig(env_id="Pendulum-v1", total_steps=0))
+    with pytest.raises(UserError, match="multiple of policy_delay = 2"):
+        Learner(TrainConfig(env_id="Pendulum-v1", train_every=101, agent=AgentConfig(td3=True)))

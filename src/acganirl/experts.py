@@ -1,9 +1,9 @@
 """Train experts with the project's own learner, record and ship their demonstrations.
 
 One training run per environment passes through every level of expertise that
-is asked for: when a deterministic evaluation first qualifies for a level, the
-current actor records 40 demonstrations (32 for training, 8 held out) and is
-kept if their mean return meets the level; training goes on to the next level.
+is asked for: whenever a deterministic evaluation qualifies for a level not yet
+captured, the current actor records 40 demonstrations (32 for training, 8 held
+out) and is kept if they meet the level; training goes on until every level is captured.
 
 Levels (``EXPERT_LEVELS``): the paper's experts ("about 1000, 600 and 850",
 accepted when the mean demonstration return is within 10% of the target), and
@@ -181,14 +181,13 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
     command = "acganirl " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "acganirl" else " ".join(sys.argv)
 
     def on_evaluation(learner: Learner, row: dict) -> bool:
-        level = pending[0]
-        if not level.accepts(row["eval_return_mean"]):  # cheap pre-check on the evaluation's mean
-            return False
-        demos = record_demos(learner.policy(), env_id, N_DEMOS, seed)
-        if not level.accepts(demos.returns):
-            return False
-        entries.append(ship(learner, level, demos, row, time.perf_counter() - started, data_dir, command))
-        pending.pop(0)
+        for level in list(pending):  # levels are independent: a run may jump past a band and come back later
+            if not level.accepts(row["eval_return_mean"]):  # cheap pre-check on the evaluation's mean
+                continue
+            demos = record_demos(learner.policy(), env_id, N_DEMOS, seed)
+            if level.accepts(demos.returns):
+                entries.append(ship(learner, level, demos, row, time.perf_counter() - started, data_dir, command))
+                pending.remove(level)
         return not pending
 
     if resume:

@@ -43,6 +43,20 @@ METRIC_FIELDS = [
 EPISODE_FIELDS = ["interactions", "episode", "return", "length"]
 
 
+def check_config(config: TrainConfig) -> None:
+    """One-line errors for settings the loop cannot run with."""
+    positive = ("total_steps", "buffer_size", "train_every", "eval_every", "eval_episodes", "checkpoint_every")
+    for name in positive:
+        if getattr(config, name) <= 0:
+            raise UserError(f"{name} must be positive, got {getattr(config, name)}")
+    if config.updates_per_step <= 0 or config.agent.batch_size <= 0 or config.learning_starts < 0:
+        raise UserError("updates_per_step and batch_size must be positive and learning_starts non-negative")
+    n = config.train_every * config.updates_per_step
+    every = config.agent.actor_every
+    if abs(n - round(n)) > 1e-9 or round(n) % every:
+        raise UserError(f"train_every * updates_per_step = {n:g} must be a whole multiple of policy_delay = {every}")
+
+
 def episode_seed(seed: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
 
@@ -85,6 +99,7 @@ class Learner:
         overwrite: bool = False,
         _resume: bool = False,
     ):
+        check_config(config)
         self.config = config
         self.counter = counter or InteractionCounter()
         source = env if env is not None else config.env_id
@@ -304,8 +319,10 @@ class Learner:
 
     def load_state_dict(self, state: dict) -> None:
         try:
-            agent = jax.tree.map(jax.numpy.asarray, state["agent"])
-            self.state = agent.replace(key=jax.random.wrap_key_data(agent.key))
+            agent = state["agent"]
+            key = agent.key if jax.dtypes.issubdtype(agent.key.dtype, jax.dtypes.prng_key) \
+                else jax.random.wrap_key_data(jax.numpy.asarray(agent.key))
+            self.state = jax.tree.map(jax.numpy.asarray, agent.replace(key=None)).replace(key=key)
             self.buffer = ReplayBuffer.from_state_dict(state["buffer"])
             self.normalizer.load_state_dict(state["normalizer"])
             self.noise.load_state_dict(state["noise"])
