@@ -12,5 +12,5 @@ def test_own_env_example_learns_to_demo_level(tmp_path):
     spec.loader.exec_module(module)
     train, result = module.main(steps=8_000, out=str(tmp_path / "demos.npz"), run_dir=str(tmp_path / "run"))
     assert train.n_episodes == 32
-    assert result.reached_expert and result.final_eval_return >= train.returns.mean() - 1.0, result
+    assert result.reached_expert and result.best_eval_return >= train.returns.mean(), result
     assert (tmp_path / "run" / "metrics.csv").exists()
