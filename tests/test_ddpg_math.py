@@ -41,7 +41,10 @@ def _numpy_mlp(params, x):
 
 
 def _critic_np(critic_params, k, obs, act):
-    one = jax.tree.map(lambda p: p[k], critic_params["params"]["VmapCritic_0"])
+    if "Critic_0" in critic_params["params"]:  # a single critic (DDPG)
+        one = critic_params["params"]["Critic_0"]
+    else:  # stacked critics (TD3)
+        one = jax.tree.map(lambda p: p[k], critic_params["params"]["VmapCritic_0"])
     return _numpy_mlp({"params": one}, np.concatenate([obs, act], -1))[..., 0]
 
 

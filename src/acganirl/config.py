@@ -35,6 +35,8 @@ class AgentConfig:
     """With ``td3``: std of the Gaussian smoothing noise on mu'(s'), as a fraction of the action half-range."""
     target_noise_clip: float = 0.5
     """With ``td3``: clip of the smoothing noise, as a fraction of the action half-range."""
+    scan_unroll: int = 2
+    """Scan steps unrolled per loop iteration of the jitted update (2 is about 10% faster than 1 on a 2-core CPU)."""
 
     @property
     def n_critics(self) -> int:

@@ -51,13 +51,19 @@ class Critic(nn.Module):
 
 
 class CriticEnsemble(nn.Module):
-    """``n`` independent critics with stacked parameters; returns shape (n, ...)."""
+    """``n`` independent critics with stacked parameters; returns shape (n, ...).
+
+    With ``n == 1`` (DDPG) it is one plain :class:`Critic`: a vmapped batch of one
+    becomes batched matmuls that XLA's CPU backend runs about 10% slower.
+    """
 
     hidden: Sequence[int]
     n: int
 
     @nn.compact
     def __call__(self, obs, action):
+        if self.n == 1:
+            return Critic(self.hidden)(obs, action)[None]
         ensemble = nn.vmap(
             Critic,
             variable_axes={"params": 0},

@@ -164,7 +164,7 @@ class DDPG:
             state, actor_loss = self._actor_step(state, minibatch, obs_stats)
             return state, dict(metrics, actor_loss=actor_loss)
 
-        state, metrics = jax.lax.scan(scan_step, state, batch)
+        state, metrics = jax.lax.scan(scan_step, state, batch, unroll=self.config.scan_unroll)
         return state, jax.tree.map(jnp.mean, metrics)
 
     def batch_shape(self, n_critic_steps: int) -> tuple[int, int, int]:
