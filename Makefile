@@ -23,5 +23,13 @@ test: install
 test-all: install
 	$(BIN)/pytest -q
 
+.venv-sb3/bin/python: benchmarks/requirements-sb3.txt
+	$(PYTHON) -m venv .venv-sb3
+	.venv-sb3/bin/pip install --quiet -r benchmarks/requirements-sb3.txt
+	touch $@
+
+bench-throughput: install .venv-sb3/bin/python
+	$(BIN)/python benchmarks/throughput.py --sb3-python .venv-sb3/bin/python --out benchmarks/results/throughput-hopper.json
+
 clean:
 	rm -rf $(VENV) .pytest_cache
