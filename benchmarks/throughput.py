@@ -134,11 +134,13 @@ def main() -> None:
     p.add_argument("--train-every", type=int, default=1_000, help="env steps (= gradient steps) per jit call")
     p.add_argument("--learning-starts", type=int, default=1_000)
     p.add_argument("--matmul-size", type=int, default=4096)
+    p.add_argument("--scan-unroll", type=int, default=AgentConfig().scan_unroll)
+    p.add_argument("--skip-learner", action="store_true", help="measure the matmuls and the update only")
     p.add_argument("--sb3-python", default=None, help="python of a venv with stable-baselines3 and torch==2.13.0")
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args()
 
-    results = {"env": args.env, "batch_size": 256, "hidden": [256, 256], "updates_per_env_step": 1,
+    results = {"env": args.env, "scan_unroll": args.scan_unroll, "batch_size": 256, "hidden": [256, 256], "updates_per_env_step": 1,
                "env_steps_per_jit_call": args.train_every, "jax": jax.__version__, "devices": str(jax.devices()),
                "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
     results["matmul_gflops_large"] = matmul_rate(args.matmul_size)
@@ -148,11 +150,14 @@ def main() -> None:
 
     env = __import__("gymnasium").make(args.env)
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
-    agent = DDPG(AgentConfig(td3=False), obs_dim, env.action_space.low, env.action_space.high)
+    agent = DDPG(AgentConfig(td3=False, scan_unroll=args.scan_unroll), obs_dim, env.action_space.low, env.action_space.high)
     ups, gflops, flops = update_rate(agent, obs_dim, act_dim, args.train_every, max(3, args.steps // args.train_every))
     results.update(update_steps_per_s=ups, update_gflops=gflops, update_mflop_per_step=flops / 1e6)
     print(f"update alone: {ups:.0f} gradient steps/s, {flops / 1e6:.0f} MFLOP each, {gflops:.0f} GFLOP/s", flush=True)
 
+    if args.skip_learner:
+        print(json.dumps(results))
+        return
     lr = learner_rate(args.env, args.learning_starts + args.train_every + args.steps, args.train_every, args.learning_starts)
     results["acganirl"] = lr
     print(f"acganirl learner: {lr['steps_per_s']:.0f} env steps/s (update {lr['update_share']:.0%} of the time, "
