@@ -93,3 +93,15 @@ def test_bad_config_values_are_user_errors():
         Learner(TrainConfig(env_id="Pendulum-v1", total_steps=0))
     with pytest.raises(UserError, match="multiple of policy_delay = 2"):
         Learner(TrainConfig(env_id="Pendulum-v1", train_every=101, agent=AgentConfig(td3=True)))
+
+
+def test_observation_normalisation_is_used_by_the_host_actor():
+    learner = Learner(TrainConfig(env_id="Pendulum-v1", normalize_obs=True, **TINY))
+    learner.run()
+    mean, std = learner.normalizer.stats()
+    assert learner.normalizer.count == 600 + 4  # every observation seen: 600 steps and 4 resets (at 0, 200, 400, 600)
+    assert np.all(std > 0) and not np.allclose(std, 1.0)
+    policy = learner.policy()
+    obs = np.array([1.0, 0.0, 0.5], np.float32)
+    expected = np.asarray(learner.agent.act(learner.state, obs, (mean, std)))
+    np.testing.assert_allclose(policy(obs), expected, rtol=1e-4, atol=1e-5)

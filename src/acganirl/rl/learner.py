@@ -18,7 +18,8 @@ bit for bit.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import gymnasium as gym
@@ -73,10 +74,9 @@ class LearnerResult:
     wall_time_s: float
     steps_per_s: float
     stopped_early: bool
-    extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {k: v for k, v in self.__dict__.items()}
+        return dataclasses.asdict(self)
 
 
 class Learner:
