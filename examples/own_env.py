@@ -12,7 +12,8 @@ import argparse
 import gymnasium as gym
 import numpy as np
 
-from acganirl import AgentConfig, Learner, TrainConfig, from_episodes, load_demos
+from acganirl import AgentConfig, Learner, TrainConfig, load_demos
+from acganirl.experts import record_demos
 
 
 class PointMass(gym.Env):
@@ -38,26 +39,10 @@ def controller(obs):
     return np.clip(-2.0 * obs[:2] - 3.0 * obs[2:], -1, 1).astype(np.float32)
 
 
-def record(env, policy, n_episodes, seed):
-    episodes = []
-    for i in range(n_episodes):
-        obs, _ = env.reset(seed=seed + i)
-        rows = {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminated", "truncated")}
-        done = False
-        while not done:
-            action = policy(obs)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            for key, value in zip(rows, (obs, action, next_obs, reward, terminated, truncated)):
-                rows[key].append(value)
-            obs, done = next_obs, terminated or truncated
-        episodes.append(rows)
-    return episodes
-
-
 def main(steps: int = 20_000, out: str = "runs/point-mass-demos.npz", run_dir: str | None = None):
     gym.register("PointMass-v0", entry_point=PointMass, max_episode_steps=100)
     env = gym.make("PointMass-v0")
-    demos = from_episodes("PointMass-v0", record(env, controller, 40, seed=0)).validate(env=env)
+    demos = record_demos(controller, "PointMass-v0", n_episodes=40, seed=0)  # or from_episodes(env_id, your_episodes)
     demos.save(out)
     demos = load_demos(out, env=env)                       # validated: env, shapes, dtypes, finite values
     train, heldout, split = demos.split(n_heldout=8, seed=0)
