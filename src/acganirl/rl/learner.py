@@ -67,6 +67,7 @@ class LearnerResult:
     """What a finished run reports (also written to ``result.json``)."""
 
     interactions: int
+    budget: int
     final_eval_return: float | None
     best_eval_return: float | None
     interactions_to_expert: int | None
@@ -280,6 +281,7 @@ class Learner:
         returns = [row["eval_return_mean"] for row in self.evaluations]
         return LearnerResult(
             interactions=self.counter.count,
+            budget=self.config.total_steps,
             final_eval_return=returns[-1] if returns else None,
             best_eval_return=max(returns) if returns else None,
             interactions_to_expert=self.interactions_to_expert,
