@@ -190,7 +190,8 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
                 continue
             demos = record_demos(learner.policy(), env_id, N_DEMOS, seed)
             if level.accepts(demos.returns):
-                entries.append(ship(learner, level, demos, row, time.perf_counter() - started, data_dir, command))
+                wall_time = learner.wall_time_before + time.perf_counter() - started  # includes time before a resume
+                entries.append(ship(learner, level, demos, row, wall_time, data_dir, command))
                 pending.remove(level)
         return not pending
 
