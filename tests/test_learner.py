@@ -105,3 +105,18 @@ def test_observation_normalisation_is_used_by_the_host_actor():
     obs = np.array([1.0, 0.0, 0.5], np.float32)
     expected = np.asarray(learner.agent.act(learner.state, obs, (mean, std)))
     np.testing.assert_allclose(policy(obs), expected, rtol=1e-4, atol=1e-5)
+
+
+def test_resume_drops_rows_written_after_the_checkpoint(tmp_path):
+    cfg = TrainConfig(env_id="Pendulum-v1", **{**TINY, "total_steps": 1400, "eval_every": 100, "checkpoint_every": 200})
+    Learner(cfg, run_dir=tmp_path / "full").run()
+    part = Learner(cfg, run_dir=tmp_path / "part")
+    while part.t < 1100:  # last checkpoint at the episode end at 1000; rows at 1100 come after it
+        part.step()
+    assert part.last_checkpoint_t == 1000 and part.metrics.rows == 11
+    del part  # a crash: nothing more is written
+    resumed = Learner.resume(tmp_path / "part")
+    assert resumed.t == 1000 and resumed.metrics.rows == 10
+    resumed.run()
+    for name in ("metrics.csv", "episodes.csv"):
+        assert (tmp_path / "full" / name).read_bytes() == (tmp_path / "part" / name).read_bytes()

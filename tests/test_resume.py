@@ -10,8 +10,9 @@ import time
 import jax
 import numpy as np
 
-ARGS = ["--env-id", "Pendulum-v1", "--total-steps", "4000", "--learning-starts", "400", "--train-every", "200",
-        "--eval-every", "400", "--eval-episodes", "2", "--checkpoint-every", "200", "--hidden", "32", "32",
+TOTAL = 12_000
+ARGS = ["--env-id", "Pendulum-v1", "--total-steps", str(TOTAL), "--learning-starts", "400", "--train-every", "200",
+        "--eval-every", "1000", "--eval-episodes", "2", "--checkpoint-every", "200", "--hidden", "32", "32",
         "--batch-size", "32", "--td3", "--no-progress", "--seed", "3"]
 
 
@@ -39,22 +40,24 @@ def test_sigkill_then_resume_matches_uninterrupted_run(tmp_path):
         if ckpt.exists() and _checkpoint(killed)["t"] >= 1000:
             break
         time.sleep(0.05)
-    time.sleep(0.5)  # let it run past the checkpoint, writing rows the resume must drop
+    time.sleep(0.2)  # let it run past the checkpoint, writing rows the resume must drop
     assert proc.poll() is None, "the run ended before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     at_kill = _checkpoint(killed)
-    assert 1000 <= at_kill["t"] < 4000 and not at_kill["finished"]
+    assert 1000 <= at_kill["t"] < TOTAL - 2000 and not at_kill["finished"]
+    rows_at_kill = len((killed / "metrics.csv").read_text().splitlines()) - 1
+    assert rows_at_kill >= at_kill["metric_rows"]  # (rows after the checkpoint, if any, must be dropped)
 
     resumed = _train("--resume", str(killed))
     assert resumed.returncode == 0, resumed.stderr
 
     a, b = _checkpoint(full), _checkpoint(killed)
-    assert a["t"] == b["t"] == 4000 and a["interactions"] == b["interactions"] == 4000
+    assert a["t"] == b["t"] == TOTAL and a["interactions"] == b["interactions"] == TOTAL
     for x, y in zip(jax.tree.leaves(a["agent"]), jax.tree.leaves(b["agent"])):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
     for name in ("obs", "actions", "rewards"):
         np.testing.assert_array_equal(a["buffer"][name], b["buffer"][name])
     assert (full / "metrics.csv").read_bytes() == (killed / "metrics.csv").read_bytes()
     assert (full / "episodes.csv").read_bytes() == (killed / "episodes.csv").read_bytes()
-    assert len((full / "metrics.csv").read_text().splitlines()) == 1 + 4000 // 400
+    assert len((full / "metrics.csv").read_text().splitlines()) == 1 + TOTAL // 1000
