@@ -1,0 +1,59 @@
+"""The discriminator's loss, sign convention, diagnostics and reward forms on tiny inputs."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from acganirl.adversarial import DiscriminatorConfig, DiscriminatorTrainer, discriminator_loss, reward_from_logits
+
+
+def _sigmoid(x):
+    return 1 / (1 + np.exp(-x))
+
+
+def test_loss_is_binary_cross_entropy_with_expert_high():
+    expert = np.array([2.0, -1.0, 0.5])
+    generated = np.array([-3.0, 0.2])
+    loss, m = discriminator_loss(jnp.asarray(expert, jnp.float32), jnp.asarray(generated, jnp.float32))
+    hand = -np.mean(np.log(_sigmoid(expert))) - np.mean(np.log(1 - _sigmoid(generated)))
+    np.testing.assert_allclose(float(loss), hand, rtol=1e-6)
+    assert float(m["disc_accuracy_expert"]) == pytest.approx(2 / 3)
+    assert float(m["disc_accuracy_generated"]) == pytest.approx(1 / 2)
+    p = _sigmoid(np.concatenate([expert, generated]))
+    np.testing.assert_allclose(float(m["disc_entropy"]), np.mean(-p * np.log(p) - (1 - p) * np.log(1 - p)), rtol=1e-5)
+    # swapping the roles raises the loss: the convention is not symmetric
+    swapped, _ = discriminator_loss(jnp.asarray(generated, jnp.float32), jnp.asarray(expert, jnp.float32))
+    assert float(swapped) > float(loss)
+
+
+def test_loss_and_entropy_stay_finite_for_huge_logits():
+    loss, m = discriminator_loss(jnp.array([1e4, -1e4]), jnp.array([-1e4, 1e4]))
+    assert np.isfinite(float(loss)) and float(loss) == pytest.approx(1e4, rel=1e-6)
+    assert np.isfinite(float(m["disc_entropy"]))
+
+
+def test_reward_forms():
+    logits = np.array([-2.0, 0.0, 3.0])
+    d = _sigmoid(logits)
+    np.testing.assert_allclose(reward_from_logits(jnp.asarray(logits), "gail"), -np.log(1 - d), rtol=1e-6)
+    np.testing.assert_allclose(reward_from_logits(jnp.asarray(logits), "airl"), np.log(d) - np.log(1 - d), rtol=1e-6)
+    np.testing.assert_allclose(reward_from_logits(jnp.asarray(logits), "gan"), np.log(d), rtol=1e-6)
+    with pytest.raises(ValueError):
+        reward_from_logits(jnp.asarray(logits), "wgan")
+
+
+def test_trained_discriminator_separates_and_calls_expert_high():
+    rng = np.random.default_rng(0)
+    n, b = 200, 64
+    trainer = DiscriminatorTrainer(DiscriminatorConfig(hidden=(32, 32), lr=1e-3, batch_size=b), obs_dim=2, action_dim=1)
+    state = trainer.init(jax.random.key(0))
+    expert = {"obs": rng.normal(1.0, 0.3, (n, b, 2)).astype(np.float32), "actions": np.full((n, b, 1), 0.5, np.float32)}
+    generated = {"obs": rng.normal(-1.0, 0.3, (n, b, 2)).astype(np.float32), "actions": np.full((n, b, 1), -0.5, np.float32)}
+    stats = (np.zeros(2, np.float32), np.ones(2, np.float32))
+    state, metrics = trainer.update(state, expert, generated, stats)
+    assert trainer.update._cache_size() == 1
+    logits_expert = trainer.logits(state.params, expert["obs"][0], expert["actions"][0], stats)
+    logits_generated = trainer.logits(state.params, generated["obs"][0], generated["actions"][0], stats)
+    assert float((logits_expert > 0).mean()) > 0.99 and float((logits_generated < 0).mean()) > 0.99
+    assert float(metrics["disc_loss"]) < 0.5  # the mean over the call, starting from log 4 = 1.39
