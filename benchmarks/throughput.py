@@ -93,6 +93,20 @@ def update_rate(agent: DDPG, obs_dim: int, act_dim: int, steps_per_call: int, ca
     return steps_per_s, steps_per_s * flops_per_step / 1e9, flops_per_step
 
 
+def acting_cost(agent: DDPG, obs_dim: int, calls: int = 3000) -> tuple[float, float]:
+    """Microseconds per single-observation action: the numpy host actor and a jitted call."""
+    from acganirl.rl.policy import HostActor
+
+    state = agent.init(jax.random.key(0))
+    obs = np.zeros(obs_dim, np.float32)
+    stats = (np.zeros(obs_dim, np.float32), np.ones(obs_dim, np.float32))
+    host = HostActor(jax.device_get(state.actor_params), agent.low, agent.high)
+    np.asarray(agent.act(state, obs, stats))
+    numpy_us = best_of(lambda: [host(obs) for _ in range(calls)], 3) / calls * 1e6
+    jit_us = best_of(lambda: [np.asarray(agent.act(state, obs, stats)) for _ in range(calls)], 3) / calls * 1e6
+    return numpy_us, jit_us
+
+
 def learner_rate(env_id: str, total: int, train_every: int, learning_starts: int) -> dict:
     cfg = TrainConfig(env_id=env_id, total_steps=total, learning_starts=learning_starts, train_every=train_every,
                       eval_every=10**9, progress=False, agent=AgentConfig(td3=False, batch_size=256, hidden=(256, 256)))
@@ -155,6 +169,9 @@ def main() -> None:
     results.update(update_steps_per_s=ups, update_gflops=gflops, update_mflop_per_step=flops / 1e6)
     print(f"update alone: {ups:.0f} gradient steps/s, {flops / 1e6:.0f} MFLOP each, {gflops:.0f} GFLOP/s", flush=True)
 
+    numpy_us, jit_us = acting_cost(agent, obs_dim)
+    results.update(act_us_numpy=numpy_us, act_us_jit=jit_us)
+    print(f"acting on one observation: numpy host actor {numpy_us:.1f} us, jitted call {jit_us:.1f} us", flush=True)
     if args.skip_learner:
         print(json.dumps(results))
         return

@@ -36,7 +36,7 @@ class AgentConfig:
     target_noise_clip: float = 0.5
     """With ``td3``: clip of the smoothing noise, as a fraction of the action half-range."""
     scan_unroll: int = 2
-    """Scan steps unrolled per loop iteration of the jitted update (2 is about 10% faster than 1 on a 2-core CPU)."""
+    """Scan steps unrolled per loop iteration of the jitted update (2 ran 15% faster than 1 on the 2-core development CPU; BENCHMARKS.md)."""
 
     @property
     def n_critics(self) -> int:

@@ -54,7 +54,7 @@ class CriticEnsemble(nn.Module):
     """``n`` independent critics with stacked parameters; returns shape (n, ...).
 
     With ``n == 1`` (DDPG) it is one plain :class:`Critic`: a vmapped batch of one
-    becomes batched matmuls that XLA's CPU backend runs about 10% slower.
+    becomes batched matmuls, which XLA's CPU backend runs slower than plain ones.
     """
 
     hidden: Sequence[int]

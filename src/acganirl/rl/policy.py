@@ -1,7 +1,8 @@
 """The deterministic actor mu_theta on the host, in numpy.
 
-Acting one observation at a time through ``jax.jit`` costs about 70 us of
-dispatch per call on this CPU; the same forward pass in numpy costs about 8 us.
+Acting one observation at a time through ``jax.jit`` costs 110 to 140 us of
+dispatch per call on the development CPU; the same forward pass in numpy costs
+about 9 us (``benchmarks/throughput.py``).
 The host loop (collection, evaluation, demonstration recording) therefore acts
 with a numpy copy of the actor's parameters, refreshed after each update call;
 the jitted update uses the Flax module. Both compute
