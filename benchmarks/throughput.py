@@ -93,6 +93,20 @@ def update_rate(agent: DDPG, obs_dim: int, act_dim: int, steps_per_call: int, ca
     return steps_per_s, steps_per_s * flops_per_step / 1e9, flops_per_step
 
 
+def batch_scaling(obs_dim: int, act_dim: int, low, high, batches=(64, 256, 1024), steps: int = 500) -> dict:
+    """Milliseconds per gradient step at several batch sizes, and the per-step cost that does not
+    grow with the batch (the intercept of a line through the two largest): optimiser and target
+    updates over every parameter, and per-operation overhead."""
+    ms = {}
+    for b in batches:
+        agent = DDPG(AgentConfig(td3=False, batch_size=b), obs_dim, low, high)
+        ups, _, _ = update_rate(agent, obs_dim, act_dim, steps, 3)
+        ms[b] = 1e3 / ups
+    (b1, t1), (b2, t2) = sorted(ms.items())[-2:]
+    slope = (t2 - t1) / (b2 - b1)
+    return {"ms_per_step": ms, "fixed_ms_per_step": t1 - slope * b1, "ms_per_sample": slope}
+
+
 def acting_cost(agent: DDPG, obs_dim: int, calls: int = 3000) -> tuple[float, float]:
     """Microseconds per single-observation action: the numpy host actor and a jitted call."""
     from acganirl.rl.policy import HostActor
@@ -149,6 +163,7 @@ def main() -> None:
     p.add_argument("--learning-starts", type=int, default=1_000)
     p.add_argument("--matmul-size", type=int, default=4096)
     p.add_argument("--scan-unroll", type=int, default=AgentConfig().scan_unroll)
+    p.add_argument("--batch-scaling", action="store_true", help="also time the update at batch 64, 256 and 1024")
     p.add_argument("--skip-learner", action="store_true", help="measure the matmuls and the update only")
     p.add_argument("--sb3-python", default=None, help="python of a venv with stable-baselines3 and torch==2.13.0")
     p.add_argument("--out", type=Path, default=None)
@@ -169,11 +184,18 @@ def main() -> None:
     results.update(update_steps_per_s=ups, update_gflops=gflops, update_mflop_per_step=flops / 1e6)
     print(f"update alone: {ups:.0f} gradient steps/s, {flops / 1e6:.0f} MFLOP each, {gflops:.0f} GFLOP/s", flush=True)
 
+    if args.batch_scaling:
+        scaling = batch_scaling(obs_dim, act_dim, env.action_space.low, env.action_space.high)
+        results["batch_scaling"] = scaling
+        at256 = scaling["ms_per_step"][256]
+        print("update ms/step by batch size: " + ", ".join(f"{b}: {t:.2f}" for b, t in scaling["ms_per_step"].items())
+              + f"; batch-independent part {scaling['fixed_ms_per_step']:.2f} ms ({scaling['fixed_ms_per_step'] / at256:.0%}"
+              " of a batch-256 step)", flush=True)
     numpy_us, jit_us = acting_cost(agent, obs_dim)
     results.update(act_us_numpy=numpy_us, act_us_jit=jit_us)
     print(f"acting on one observation: numpy host actor {numpy_us:.1f} us, jitted call {jit_us:.1f} us", flush=True)
     if args.skip_learner:
-        print(json.dumps(results))
+        write(results, args.out)
         return
     lr = learner_rate(args.env, args.learning_starts + args.train_every + args.steps, args.train_every, args.learning_starts)
     results["acganirl"] = lr
@@ -186,9 +208,13 @@ def main() -> None:
         results["speedup_vs_sb3"] = lr["steps_per_s"] / sb3["steps_per_s"]
         print(f"SB3 DDPG: {sb3['steps_per_s']:.0f} env steps/s (torch {sb3['torch']}); "
               f"acganirl is {results['speedup_vs_sb3']:.2f}x", flush=True)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(results, indent=2) + "\n")
+    write(results, args.out)
+
+
+def write(results: dict, out: Path | None) -> None:
+    if out:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(results, indent=2) + "\n")
     print(json.dumps(results))
 
 
