@@ -1,0 +1,5 @@
+"""The MaxEnt IRL phase: the importance-weighted reward gradient (and, to come, the sampling policy loop)."""
+
+from acganirl.irl.maxent import effective_sample_size, importance_weights, maxent_surrogate
+
+__all__ = ["effective_sample_size", "importance_weights", "maxent_surrogate"]
