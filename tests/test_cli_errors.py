@@ -69,6 +69,12 @@ def test_missing_checkpoint_and_missing_run_dir(tmp_path):
     run_dir.mkdir()
     (run_dir / "config.json").write_text('{"env_id": "Pendulum-v1"}')
     assert_one_line_error(run_cli("train", "--resume", str(run_dir)), "no checkpoint in")
+    (run_dir / "checkpoint.pkl").write_bytes(b"not a pickle")
+    assert_one_line_error(run_cli("train", "--resume", str(run_dir)), "is corrupt")
+    (run_dir / "config.json").write_text('{"env_id": "Pendulum-v1", "no_such_field": 1}')
+    assert_one_line_error(run_cli("train", "--resume", str(run_dir)), "is not a training config")
+    (run_dir / "config.json").write_text("{broken")
+    assert_one_line_error(run_cli("train", "--resume", str(run_dir)), "is not valid JSON")
 
 
 def test_missing_and_corrupt_expert_file(tmp_path):

@@ -126,7 +126,10 @@ class RunDir:
         return run
 
     def read_config(self) -> dict:
-        return json.loads((self.path / "config.json").read_text())
+        try:
+            return json.loads((self.path / "config.json").read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise UserError(f"{self.path / 'config.json'} is not valid JSON ({exc})") from None
 
     # --- checkpoints --------------------------------------------------------------
     @property

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from acganirl.envs import EVAL_SEED_OFFSET, evaluate, make_env
+from acganirl.errors import UserError
 
 
 def markdown_table(rows: Iterable[Sequence], header: Sequence[str]) -> str:
@@ -27,7 +28,7 @@ def shipped_table(data_dir: Path, evaluate_episodes: int = 5, evaluate_names: Se
         returns = [*train.returns, *heldout.returns]
         mean = sum(returns) / len(returns)
         if abs(mean - entry["mean_return"]) > 1e-3 * max(1.0, abs(mean)):
-            raise ValueError(f"{name}: file mean return {mean} differs from the manifest's {entry['mean_return']}")
+            raise UserError(f"{name}: file mean return {mean} differs from the manifest's {entry['mean_return']}")
         evaluated = "-"
         if name in evaluate_names:
             policy, _ = load_expert(Path(data_dir) / "experts" / entry["expert"], entry["env_id"])

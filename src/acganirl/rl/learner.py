@@ -17,8 +17,8 @@ bit for bit.
 
 from __future__ import annotations
 
-import time
 import dataclasses
+import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -142,7 +142,10 @@ class Learner:
     def resume(cls, run_dir: str, env=None, **kwargs) -> "Learner":
         """Restore a run from its directory: parameters, optimisers, buffer, RNGs, counters."""
         run = RunDir.open_existing(run_dir)
-        config = from_dict(TrainConfig, run.read_config())
+        try:
+            config = from_dict(TrainConfig, run.read_config())
+        except (TypeError, ValueError) as exc:
+            raise UserError(f"{run.path / 'config.json'} is not a training config ({exc})") from None
         checkpoint = run.load_checkpoint()
         learner = cls(config, env=env, run_dir=run_dir, _resume=True, **kwargs)
         learner.load_state_dict(checkpoint)
