@@ -32,13 +32,13 @@ def demo_file(tmp_path):
 
 def test_unknown_env_leaves_no_run_dir(tmp_path):
     run_dir = tmp_path / "run"
-    assert_one_line_error(run_cli("train", "--env-id", "NoSuchEnv-v0", "--run-dir", str(run_dir)),
+    assert_one_line_error(run_cli("rl", "--env-id", "NoSuchEnv-v0", "--run-dir", str(run_dir)),
                           "unknown environment 'NoSuchEnv-v0'")
     assert not run_dir.exists()
 
 
 def test_discrete_action_space(tmp_path):
-    assert_one_line_error(run_cli("train", "--env-id", "CartPole-v1", "--run-dir", str(tmp_path / "r")),
+    assert_one_line_error(run_cli("rl", "--env-id", "CartPole-v1", "--run-dir", str(tmp_path / "r")),
                           "has a Discrete action space")
 
 
@@ -64,17 +64,17 @@ def test_demo_file_with_nan(tmp_path, demo_file):
 
 
 def test_missing_checkpoint_and_missing_run_dir(tmp_path):
-    assert_one_line_error(run_cli("train", "--resume", str(tmp_path / "nowhere")), "is not a run directory")
+    assert_one_line_error(run_cli("rl", "--resume", str(tmp_path / "nowhere")), "is not a run directory")
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     (run_dir / "config.json").write_text('{"env_id": "Pendulum-v1"}')
-    assert_one_line_error(run_cli("train", "--resume", str(run_dir)), "no checkpoint in")
+    assert_one_line_error(run_cli("rl", "--resume", str(run_dir)), "no checkpoint in")
     (run_dir / "checkpoint.pkl").write_bytes(b"not a pickle")
-    assert_one_line_error(run_cli("train", "--resume", str(run_dir)), "is corrupt")
+    assert_one_line_error(run_cli("rl", "--resume", str(run_dir)), "is corrupt")
     (run_dir / "config.json").write_text('{"env_id": "Pendulum-v1", "no_such_field": 1}')
-    assert_one_line_error(run_cli("train", "--resume", str(run_dir)), "is not a training config")
+    assert_one_line_error(run_cli("rl", "--resume", str(run_dir)), "is not a training config")
     (run_dir / "config.json").write_text("{broken")
-    assert_one_line_error(run_cli("train", "--resume", str(run_dir)), "is not valid JSON")
+    assert_one_line_error(run_cli("rl", "--resume", str(run_dir)), "is not valid JSON")
 
 
 def test_missing_and_corrupt_expert_file(tmp_path):
@@ -88,5 +88,5 @@ def test_non_empty_run_dir_is_not_overwritten(tmp_path):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     (run_dir / "keep.txt").write_text("mine")
-    assert_one_line_error(run_cli("train", "--env-id", "Pendulum-v1", "--run-dir", str(run_dir)), "is not empty")
+    assert_one_line_error(run_cli("rl", "--env-id", "Pendulum-v1", "--run-dir", str(run_dir)), "is not empty")
     assert (run_dir / "keep.txt").read_text() == "mine" and len(list(run_dir.iterdir())) == 1

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from acganirl.adversarial import DiscriminatorConfig, DiscriminatorTrainer, discriminator_loss, reward_from_logits
+from acganirl.adversarial.discriminator import gradient_penalty
 
 
 def _sigmoid(x):
@@ -46,14 +47,39 @@ def test_reward_forms():
 def test_trained_discriminator_separates_and_calls_expert_high():
     rng = np.random.default_rng(0)
     n, b = 200, 64
-    trainer = DiscriminatorTrainer(DiscriminatorConfig(hidden=(32, 32), lr=1e-3, batch_size=b), obs_dim=2, action_dim=1)
+    trainer = DiscriminatorTrainer(DiscriminatorConfig(hidden=(32, 32), lr=1e-3, batch_size=b, grad_penalty=0.0), obs_dim=2, action_dim=1)
     state = trainer.init(jax.random.key(0))
     expert = {"obs": rng.normal(1.0, 0.3, (n, b, 2)).astype(np.float32), "actions": np.full((n, b, 1), 0.5, np.float32)}
     generated = {"obs": rng.normal(-1.0, 0.3, (n, b, 2)).astype(np.float32), "actions": np.full((n, b, 1), -0.5, np.float32)}
-    stats = (np.zeros(2, np.float32), np.ones(2, np.float32))
-    state, metrics = trainer.update(state, expert, generated, stats)
+    state, metrics = trainer.update(state, expert, generated)
     assert trainer.update._cache_size() == 1
-    logits_expert = trainer.logits(state.params, expert["obs"][0], expert["actions"][0], stats)
-    logits_generated = trainer.logits(state.params, generated["obs"][0], generated["actions"][0], stats)
+    logits_expert = trainer.logits(state.params, expert["obs"][0], expert["actions"][0])
+    logits_generated = trainer.logits(state.params, generated["obs"][0], generated["actions"][0])
     assert float((logits_expert > 0).mean()) > 0.99 and float((logits_generated < 0).mean()) > 0.99
     assert float(metrics["disc_loss"]) < 0.5  # the mean over the call, starting from log 4 = 1.39
+
+
+@pytest.mark.parametrize("norm, expected", [(1.0, 0.0), (3.0, 4.0)])
+def test_gradient_penalty_of_a_linear_logit_is_its_gradient_norm_minus_one_squared(norm, expected):
+    w_obs, w_act = np.array([0.6, 0.0], np.float32) * norm, np.array([0.8], np.float32) * norm  # |w| = norm
+    logit = lambda o, a: o @ w_obs + a @ w_act  # noqa: E731
+    rng = np.random.default_rng(0)
+    batch = lambda: {"obs": rng.normal(size=(8, 2)).astype(np.float32), "actions": rng.normal(size=(8, 1)).astype(np.float32)}  # noqa: E731
+    assert float(gradient_penalty(logit, batch(), batch(), jax.random.key(0))) == pytest.approx(expected, abs=1e-5)
+
+
+def test_penalised_discriminator_still_separates_but_keeps_smaller_logits():
+    rng = np.random.default_rng(0)
+    n, b = 200, 64
+    expert = {"obs": rng.normal(1.0, 0.3, (n, b, 2)).astype(np.float32), "actions": np.full((n, b, 1), 0.5, np.float32)}
+    generated = {"obs": rng.normal(-1.0, 0.3, (n, b, 2)).astype(np.float32), "actions": np.full((n, b, 1), -0.5, np.float32)}
+    spans = {}
+    for gp in (0.0, 10.0):
+        trainer = DiscriminatorTrainer(DiscriminatorConfig(hidden=(32, 32), lr=1e-3, batch_size=b, grad_penalty=gp), 2, 1)
+        state, metrics = trainer.update(trainer.init(jax.random.key(0)), expert, generated)
+        le = trainer.logits(state.params, expert["obs"][0], expert["actions"][0])
+        lg = trainer.logits(state.params, generated["obs"][0], generated["actions"][0])
+        assert float((le > 0).mean()) > 0.99 and float((lg < 0).mean()) > 0.99
+        spans[gp] = float(le.mean() - lg.mean())
+        assert ("disc_grad_penalty" in metrics) == (gp > 0)
+    assert spans[10.0] < spans[0.0]

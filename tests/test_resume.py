@@ -17,7 +17,7 @@ ARGS = ["--env-id", "Pendulum-v1", "--total-steps", str(TOTAL), "--learning-star
 
 
 def _train(*extra, wait=True):
-    cmd = [sys.executable, "-m", "acganirl", "train", *extra]
+    cmd = [sys.executable, "-m", "acganirl", "rl", *extra]
     if wait:
         return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

@@ -8,6 +8,7 @@ raises :class:`~acganirl.errors.UserError`, printed as one line
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
@@ -16,6 +17,7 @@ from tyro.conf import Positional
 
 from acganirl.config import TrainConfig
 from acganirl.errors import UserError
+from acganirl.pipeline import PipelineConfig
 
 DATA_DIR_HELP = "folder with demos/ and experts/ (default: the repository's data/)"
 
@@ -64,7 +66,7 @@ def expert(
               f"episodes, captured after {e['training']['interactions']} interactions")
 
 
-def train(
+def rl(
     config: Annotated[TrainConfig, tyro.conf.OmitArgPrefixes],
     run_dir: Path | None = None,
     resume: Path | None = None,
@@ -86,6 +88,105 @@ def train(
     print(f"{learner.config.env_id}: {result.interactions} interactions, final eval return "
           f"{result.final_eval_return:.1f}, best {result.best_eval_return:.1f}, {result.steps_per_s:.0f} steps/s; "
           f"run directory {learner.run_dir.path}")
+
+
+TRAIN_USAGE = """AC-GAN-IRL, GAN-IRL, IRL or behaviour cloning on one env; writes a run directory with summary.json.
+
+Besides the config flags below:
+  --preset {paper,tuned}  the starting settings that the other flags change (default tuned; README, "Presets")
+  --run-dir DIR           where the run writes (default runs/ALGO-ENV-sSEED)
+  --resume DIR            continue the run in DIR from wherever it stopped (its own config is used)
+
+Example: acganirl train --algo ac-gan-irl --env Hopper-v5 --preset tuned --steps 200000 --seed 0"""
+
+
+def train(argv: list[str]) -> None:
+    """The train command. The preset is read first: it supplies the defaults of every other flag."""
+    import argparse
+
+    from acganirl.pipeline import ALGOS, Pipeline
+    from acganirl.presets import preset_config
+
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--preset", default="tuned")
+    pre.add_argument("--run-dir", type=Path)
+    pre.add_argument("--resume", type=Path)
+    known, rest = pre.parse_known_args(argv)
+    for i, arg in enumerate(rest):  # one-line errors for the two names users mistype most, before tyro's box
+        value = arg.split("=", 1)[1] if "=" in arg else (rest[i + 1] if i + 1 < len(rest) else "")
+        if arg.split("=", 1)[0] == "--algo" and value not in ALGOS:
+            raise UserError(f"unknown algorithm {value!r}: choose one of {', '.join(ALGOS)}")
+    if known.resume is not None:
+        if rest:
+            raise UserError(f"--resume uses the run's own config; drop {' '.join(rest)}")
+        pipeline = Pipeline.resume(known.resume)
+    else:
+        config = tyro.cli(PipelineConfig, default=preset_config(known.preset), args=rest, prog="acganirl train",
+                          description=TRAIN_USAGE)
+        pipeline = Pipeline(config, known.run_dir or Path("runs") / f"{config.algo}-{config.env_id}-s{config.seed}")
+    summary = pipeline.run()
+    print(format_summary(summary, pipeline.run_dir.path))
+
+
+def format_summary(summary: dict, run_dir: Path) -> str:
+    """Metric 1 and metric 2 of a run, in plain words."""
+    p = summary["policy"]
+    n = summary["interactions"]
+    lines = [f"{summary['algo']} on {summary['env_id']} (seed {summary['seed']}): {n['total']} interactions "
+             f"({', '.join(f'{k} {v}' for k, v in n.items() if k != 'total')}), {summary['wall_time_s']:.0f} s"]
+    target = f"expert return {summary['expert_return']:.1f}"
+    if summary["algo"] == "bc":
+        lines.append(f"  behaviour cloning: return {p['final_return']:.1f} ({target}; no interactions)")
+    else:
+        m1 = (f"{p['interactions_to_expert']} interactions ({p['interactions_to_expert_irl_phase']} in the IRL phase)"
+              if p["reached_expert"] else f"not reached within {summary['budget']}")
+        lines.append(f"  metric 1, interactions until pi_k reaches the {target}: {m1} "
+                     f"(evaluated every {summary['eval_every']})")
+        lines.append(f"  metric 2, pi_k's evaluation return: final {p['final_return']:.1f}, best {p['best_return']:.1f}")
+        if "generator" in summary:
+            g = summary["generator"]
+            gm1 = f"{g['interactions_to_expert']}" if g["reached_expert"] else "not reached"
+            lines.append(f"  generator's actor alone: metric 1 {gm1}, final {g['final_return']:.1f}, best {g['best_return']:.1f}")
+    lines.append(f"  run directory: {run_dir}")
+    return "\n".join(lines)
+
+
+def reward(run_dir: Positional[Path], out: Path | None = None) -> None:
+    """Export the learned reward r_phi of an IRL run (reward.msgpack) and print how it scores the run's data.
+
+    Args:
+        run_dir: a finished ac-gan-irl, gan-irl or irl run directory.
+        out: also copy the reward file here.
+    """
+    import shutil
+
+    from acganirl.reward_export import find_reward, load_reward
+
+    path = find_reward(run_dir)
+    r = load_reward(path)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, out)
+    where = f"{path}" + (f" (copied to {out})" if out is not None else "")
+    print(f"learned reward for {r.env_id}: {where}\n"
+          f"  Python: acganirl.reward_export.load_reward(path) -> reward(obs, action); "
+          f"LearnedRewardWrapper(env, reward) puts it into any env")
+
+
+def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progress: bool = True) -> None:
+    """Train a fresh DDPG policy from scratch on the frozen learned reward of RUN_DIR; report its true return.
+
+    Args:
+        run_dir: a finished IRL run directory (or a reward.msgpack file).
+        steps: interactions of the new policy.
+        seed: seed of the new policy (differs from the run's by default).
+        progress: show a progress bar.
+    """
+    from acganirl.reward_export import retrain as run_retrain
+
+    learner, result = run_retrain(run_dir, steps, seed, progress=progress)
+    print(f"retrained on the learned reward of {run_dir}: true-reward return final {result.final_eval_return:.1f}, "
+          f"best {result.best_eval_return:.1f} after {result.interactions} interactions; run directory {learner.run_dir.path}")
 
 
 def evaluate(expert_file: Positional[Path], episodes: int = 10, seed: int = 0) -> None:
@@ -132,7 +233,9 @@ def minari_import(dataset_id: Positional[str], out: Positional[Path], env: str |
 COMMANDS = {
     "demo": demo,
     "expert": expert,
-    "train": train,
+    "rl": rl,
+    "reward": reward,
+    "retrain": retrain,
     "evaluate": evaluate,
     "demos-info": demos_info,
     "minari-export": minari_export,
@@ -141,8 +244,13 @@ COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        tyro.extras.subcommand_cli_from_dict(COMMANDS, args=argv, prog="acganirl")
+        if argv and argv[0] == "train":
+            train(argv[1:])
+        else:
+            tyro.extras.subcommand_cli_from_dict(COMMANDS, args=argv, prog="acganirl",
+                                                 description="commands: train (the IRL algorithms), " + ", ".join(COMMANDS))
     except UserError as exc:
         print(f"acganirl: error: {exc}", file=sys.stderr)
         return 2

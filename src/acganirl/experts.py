@@ -139,22 +139,36 @@ def load_expert(path: str | os.PathLike, env_id: str | None = None) -> tuple[Hos
 
 
 # --- recording ----------------------------------------------------------------------------------
-def record_demos(policy, env_id: str, n_episodes: int, seed: int) -> Demonstrations:
-    """Run ``policy`` deterministically for ``n_episodes`` episodes on a fresh env."""
-    env = make_env(env_id)
-    episodes = []
-    for i in range(n_episodes):
-        obs, _ = env.reset(seed=DEMO_SEED_OFFSET + 1000 * seed + i)
+def record_demos(policy, env_id: str, n_episodes: int | None, seed: int, env=None,
+                 seed_offset: int = DEMO_SEED_OFFSET, max_transitions: int | None = None) -> Demonstrations:
+    """Run ``policy`` deterministically for ``n_episodes`` episodes on ``env`` (default: a fresh one).
+
+    Episode i starts from ``reset(seed=seed_offset + 1000 * seed + i)``. Pass a
+    counted env to charge the episodes to a run's interactions. With
+    ``max_transitions``, recording stops after that many steps in all (the last
+    episode is cut and marked truncated); ``n_episodes`` may then be None.
+    """
+    if n_episodes is None and max_transitions is None:
+        raise ValueError("give n_episodes, max_transitions or both")
+    own_env = env is None
+    env = make_env(env_id) if own_env else env
+    episodes, total, i = [], 0, 0
+    while (n_episodes is None or i < n_episodes) and (max_transitions is None or total < max_transitions):
+        obs, _ = env.reset(seed=seed_offset + 1000 * seed + i)
         rows = {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminated", "truncated")}
         done = False
         while not done:
             action = np.asarray(policy(obs), np.float32)
             next_obs, reward, terminated, truncated, _ = env.step(action)
+            total += 1
+            truncated = truncated or (max_transitions is not None and total >= max_transitions and not terminated)
             for key, value in zip(rows, (obs, action, next_obs, reward, terminated, truncated)):
                 rows[key].append(value)
             obs, done = next_obs, terminated or truncated
         episodes.append({k: np.asarray(v) for k, v in rows.items()})
-    env.close()
+        i += 1
+    if own_env:
+        env.close()
     return from_episodes(env_id, episodes)
 
 

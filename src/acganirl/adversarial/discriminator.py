@@ -33,8 +33,6 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from acganirl.rl.normalizer import normalize
-
 RewardForm = Literal["gail", "airl", "gan"]
 
 
@@ -88,6 +86,7 @@ def reward_from_logits(logits, form: RewardForm = "airl"):
 class DiscriminatorState:
     params: dict
     opt_state: optax.OptState
+    key: jax.Array
 
 
 @dataclass(frozen=True)
@@ -98,41 +97,66 @@ class DiscriminatorConfig:
     """Widths of the LeakyReLU layers (the paper uses two)."""
     lr: float = 3e-4
     """Adam learning rate."""
+    beta1: float = 0.9
+    """Adam's first-moment decay (GANs commonly use 0.5)."""
     batch_size: int = 256
     """Expert pairs and generated pairs per step (each)."""
+    grad_penalty: float = 10.0
+    """Weight of the gradient penalty E[(|grad_x l(x)| - 1)^2] on random interpolates of
+    expert and generated pairs (Gulrajani et al. 2017, used by off-policy adversarial
+    imitation, Kostrikov et al. 2019): it keeps D smooth, so its reward stays informative
+    once D separates the two sets. 0 turns it off."""
+
+
+def gradient_penalty(logit_fn, expert, generated, key):
+    """E[(|grad l(x_hat)| - 1)^2], x_hat = e * expert + (1 - e) * generated, e ~ U(0, 1) per pair."""
+    eps = jax.random.uniform(key, expert["obs"].shape[:-1] + (1,))
+    mix = jax.tree.map(lambda e, g: eps * e + (1 - eps) * g, expert, generated)
+    grad_fn = jax.vmap(jax.grad(lambda o, a: logit_fn(o[None], a[None])[0], argnums=(0, 1)))
+    g_obs, g_act = grad_fn(mix["obs"], mix["actions"])
+    norm = jnp.sqrt(jnp.sum(g_obs**2, -1) + jnp.sum(g_act**2, -1) + 1e-12)
+    return jnp.mean((norm - 1.0) ** 2)
 
 
 class DiscriminatorTrainer:
     """Jitted, many-steps-per-call training of D on expert vs generated (s, a) batches.
 
-    Batches are dicts with ``obs`` and ``actions`` of leading shape (n_steps, batch_size);
-    observations are normalised with the caller's (mean, std) statistics.
+    Batches are dicts with ``obs`` and ``actions`` of leading shape (n_steps, batch_size),
+    already normalised by the caller (observations by fixed statistics, actions onto
+    [-1, 1]): the trainer serves both the AC generator's pairs and the noise GAN's,
+    which lives in normalised space.
     """
 
     def __init__(self, config: DiscriminatorConfig, obs_dim: int, action_dim: int):
         self.config = config
         self.net = Discriminator(config.hidden)
-        self.tx = optax.adam(config.lr)
+        self.tx = optax.adam(config.lr, b1=config.beta1)
         self.obs_dim, self.action_dim = obs_dim, action_dim
         self.update = jax.jit(self._update)
-        self.logits = jax.jit(self._logits)
+        self.logits = jax.jit(self.net.apply)
 
     def init(self, key) -> DiscriminatorState:
-        params = self.net.init(key, jnp.zeros((1, self.obs_dim)), jnp.zeros((1, self.action_dim)))
-        return DiscriminatorState(params=params, opt_state=self.tx.init(params))
+        init_key, key = jax.random.split(key)
+        params = self.net.init(init_key, jnp.zeros((1, self.obs_dim)), jnp.zeros((1, self.action_dim)))
+        return DiscriminatorState(params=params, opt_state=self.tx.init(params), key=key)
 
-    def _logits(self, params, obs, actions, obs_stats):
-        return self.net.apply(params, normalize(obs, obs_stats), actions)
+    def loss(self, params, expert, generated, key):
+        """L_D plus the gradient penalty, and the diagnostics of :func:`discriminator_loss`."""
+        loss, metrics = discriminator_loss(self.net.apply(params, expert["obs"], expert["actions"]),
+                                           self.net.apply(params, generated["obs"], generated["actions"]))
+        if self.config.grad_penalty > 0:
+            penalty = gradient_penalty(lambda o, a: self.net.apply(params, o, a), expert, generated, key)
+            loss = loss + self.config.grad_penalty * penalty
+            metrics = dict(metrics, disc_grad_penalty=penalty)
+        return loss, metrics
 
-    def _loss(self, params, expert, generated, obs_stats):
-        return discriminator_loss(self._logits(params, expert["obs"], expert["actions"], obs_stats),
-                                  self._logits(params, generated["obs"], generated["actions"], obs_stats))
+    def step(self, state: DiscriminatorState, expert, generated):
+        """One Adam step on one pair of batches (the GAN interleaves it with its generator's)."""
+        key, sub = jax.random.split(state.key)
+        grads, metrics = jax.grad(self.loss, has_aux=True)(state.params, expert, generated, sub)
+        updates, opt_state = self.tx.update(grads, state.opt_state, state.params)
+        return DiscriminatorState(optax.apply_updates(state.params, updates), opt_state, key), metrics
 
-    def _update(self, state: DiscriminatorState, expert, generated, obs_stats):
-        def step(state, batches):
-            grads, metrics = jax.grad(self._loss, has_aux=True)(state.params, *batches, obs_stats)
-            updates, opt_state = self.tx.update(grads, state.opt_state, state.params)
-            return DiscriminatorState(optax.apply_updates(state.params, updates), opt_state), metrics
-
-        state, metrics = jax.lax.scan(step, state, (expert, generated))
+    def _update(self, state: DiscriminatorState, expert, generated):
+        state, metrics = jax.lax.scan(lambda st, b: self.step(st, *b), state, (expert, generated))
         return state, jax.tree.map(jnp.mean, metrics)

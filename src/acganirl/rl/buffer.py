@@ -6,13 +6,15 @@ import numpy as np
 
 
 class ReplayBuffer:
-    """Fixed-capacity ring of transitions (s, a, r, s', terminated).
+    """Fixed-capacity ring of transitions (s, a, r, s', terminated, log pi(a|s)).
 
     ``terminated`` marks a true terminal state (bootstrapping stops); a time-limit
     truncation is not terminal and is stored as ``terminated=False``.
+    ``log_probs`` is the log-density of the action under the policy that took it
+    (the MaxEnt IRL phase's importance weights, eq. 24, read it).
     """
 
-    FIELDS = ("obs", "actions", "rewards", "next_obs", "terminated")
+    FIELDS = ("obs", "actions", "rewards", "next_obs", "terminated", "log_probs")
 
     def __init__(self, capacity: int, obs_dim: int, action_dim: int):
         if capacity <= 0:
@@ -23,16 +25,18 @@ class ReplayBuffer:
         self.rewards = np.zeros((capacity,), np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), np.float32)
         self.terminated = np.zeros((capacity,), np.float32)
+        self.log_probs = np.zeros((capacity,), np.float32)
         self.cursor = 0
         self.size = 0
 
-    def add(self, obs, action, reward, next_obs, terminated) -> None:
+    def add(self, obs, action, reward, next_obs, terminated, log_prob: float = 0.0) -> None:
         i = self.cursor
         self.obs[i] = obs
         self.actions[i] = action
         self.rewards[i] = reward
         self.next_obs[i] = next_obs
         self.terminated[i] = terminated
+        self.log_probs[i] = log_prob
         self.cursor = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 

@@ -4,8 +4,11 @@ Schedule (``t`` is the learner's own environment step count):
 
 * every step: act (uniform random before ``learning_starts``, else mu(s) + noise),
   step the counted env, store the transition;
-* when ``t >= learning_starts`` and ``t % train_every == 0``: one jitted call of
-  ``train_every * updates_per_step`` gradient steps on a batch pre-sampled here;
+* when ``t >= learning_starts`` and ``t % train_every == 0``: first, with a
+  :class:`RewardLearner`, its own update (the discriminator of the adversarial
+  phase, or r_phi of the MaxEnt IRL phase); then one jitted call of
+  ``train_every * updates_per_step`` gradient steps on a batch pre-sampled here,
+  its rewards relabelled by the reward learner's current parameters;
 * when ``t % eval_every == 0``: a deterministic evaluation on a separate env (not counted);
 * at the first episode end after ``checkpoint_every`` steps: an atomic checkpoint.
 
@@ -20,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Protocol
 
 import gymnasium as gym
 import jax
@@ -42,6 +45,26 @@ METRIC_FIELDS = [
     "train_return_recent", "critic_loss", "actor_loss", "q_mean",
 ]
 EPISODE_FIELDS = ["interactions", "episode", "return", "length"]
+LOSS_FIELDS = ["interactions", "learner_steps", "critic_loss", "actor_loss", "q_mean"]
+
+
+class RewardLearner(Protocol):
+    """A reward trained beside the policy from the learner's replay buffer.
+
+    The learner calls ``update(learner)`` before each policy update call and
+    relabels the policy's batch with ``reward_fn(params, obs, action, next_obs)``.
+    """
+
+    metric_names: tuple[str, ...]
+    params: Any
+
+    def reward_fn(self, params, obs, action, next_obs): ...
+
+    def update(self, learner: "Learner") -> dict[str, float]: ...
+
+    def state_dict(self) -> dict: ...
+
+    def load_state_dict(self, state: dict) -> None: ...
 
 
 def check_config(config: TrainConfig) -> None:
@@ -95,6 +118,7 @@ class Learner:
         run_dir: str | None = None,
         reward_fn: RewardFn | None = None,
         reward_params: Any = None,
+        reward_learner: RewardLearner | None = None,
         counter: InteractionCounter | None = None,
         on_evaluation: Callable[["Learner", dict], bool] | None = None,
         overwrite: bool = False,
@@ -108,7 +132,11 @@ class Learner:
         self.eval_env = make_env(_spec_id(source) if isinstance(source, gym.Env) else source)
         obs_dim, act_dim = space_dims(self.env)
         low, high = self.env.action_space.low, self.env.action_space.high
-        self.agent = DDPG(config.agent, obs_dim, low, high, reward_fn=reward_fn)
+        if reward_learner is not None and reward_fn is not None:
+            raise ValueError("pass either a fixed reward_fn or a reward_learner, not both")
+        self.reward_learner = reward_learner
+        self.agent = DDPG(config.agent, obs_dim, low, high,
+                          reward_fn=reward_learner.reward_fn if reward_learner is not None else reward_fn)
         self.reward_params = reward_params
         self.on_evaluation = on_evaluation
         self.buffer = ReplayBuffer(min(config.buffer_size, config.total_steps), obs_dim, act_dim)
@@ -121,20 +149,23 @@ class Learner:
         self.episode_return = 0.0
         self.episode_length = 0
         self.recent_returns: list[float] = []
-        self.last_losses = {"critic_loss": np.nan, "actor_loss": np.nan, "q_mean": np.nan}
+        extra = list(reward_learner.metric_names) if reward_learner is not None else []
+        self.last_losses = {name: np.nan for name in ["critic_loss", "actor_loss", "q_mean", *extra]}
         self.last_checkpoint_t = 0
         self.evaluations: list[dict] = []
         self.interactions_to_expert: int | None = None
         self.stopped_early = False
         self.finished = False
         self.wall_time_before = 0.0
+        self._run_start: float | None = None
         self._host_actor = None
         self.run_dir = None
-        self.metrics = self.episodes_log = self.tb = None
+        self.metrics = self.episodes_log = self.losses_log = self.tb = None
         if run_dir is not None:
             self.run_dir = RunDir.open_existing(run_dir) if _resume else RunDir.create(run_dir, to_dict(config), overwrite)
-            self.metrics = CsvLog(self.run_dir.path / "metrics.csv", METRIC_FIELDS)
+            self.metrics = CsvLog(self.run_dir.path / "metrics.csv", METRIC_FIELDS + extra)
             self.episodes_log = CsvLog(self.run_dir.path / "episodes.csv", EPISODE_FIELDS)
+            self.losses_log = CsvLog(self.run_dir.path / "losses.csv", LOSS_FIELDS + extra)
         self.obs = self._reset_episode()
 
     # --- construction from a run directory ------------------------------------------------
@@ -160,11 +191,20 @@ class Learner:
             self._host_actor = HostActor(params, self.agent.low, self.agent.high, stats)
         return self._host_actor
 
-    def _explore(self, obs) -> np.ndarray:
+    def _explore(self, obs) -> tuple[np.ndarray, float]:
+        """The behaviour policy: an action and its log-density given ``obs``.
+
+        Before ``learning_starts``: uniform on the box, log-density -sum log(high - low).
+        Then mu(s) + noise, clipped to the box; the log-density is the noise's, before
+        clipping (a clipped Gaussian has point masses on the box's faces, which no
+        density describes; the MaxEnt phase's weights use the unclipped one).
+        """
         if self.t < self.config.learning_starts:
-            return self.rng.uniform(self.agent.low, self.agent.high).astype(np.float32)
-        action = self.policy()(obs) + self.noise(self.rng)
-        return np.clip(action, self.agent.low, self.agent.high).astype(np.float32)
+            action = self.rng.uniform(self.agent.low, self.agent.high).astype(np.float32)
+            return action, float(-np.sum(np.log(self.agent.high - self.agent.low)))
+        noise = self.noise(self.rng)
+        action = np.clip(self.policy()(obs) + noise, self.agent.low, self.agent.high).astype(np.float32)
+        return action, self.noise.log_prob(noise)
 
     # --- the loop ------------------------------------------------------------------------------
     def _reset_episode(self, update_stats: bool = True):
@@ -178,9 +218,9 @@ class Learner:
     def step(self) -> bool:
         """One environment step (and whatever the schedule puts after it). Returns True at an episode end."""
         cfg = self.config
-        action = self._explore(self.obs)
+        action, log_prob = self._explore(self.obs)
         next_obs, reward, terminated, truncated, _ = self.env.step(action)
-        self.buffer.add(self.obs, action, reward, next_obs, terminated)
+        self.buffer.add(self.obs, action, reward, next_obs, terminated, log_prob)
         self.normalizer.update(next_obs)
         self.t += 1
         self.episode_return += float(reward)
@@ -203,16 +243,22 @@ class Learner:
         return episode_over
 
     def train(self, n_critic_steps: int) -> dict:
-        """One jitted call of ``n_critic_steps`` gradient steps on a freshly sampled batch."""
+        """The reward learner's update, then one jitted call of ``n_critic_steps`` policy gradient steps."""
+        reward_metrics = {}
+        if self.reward_learner is not None:
+            reward_metrics = self.reward_learner.update(self)
+            self.reward_params = self.reward_learner.params
         shape = self.agent.batch_shape(n_critic_steps)
         batch = self.buffer.sample(self.rng, shape)
         self.state, metrics = self.agent.update(self.state, batch, self.normalizer.stats(), self.reward_params)
-        metrics = {k: float(v) for k, v in jax.device_get(metrics).items()}
+        metrics = {k: float(v) for k, v in jax.device_get(metrics).items()} | reward_metrics
         if not all(np.isfinite(v) for v in metrics.values()):
             bad = ", ".join(f"{k}={v}" for k, v in metrics.items() if not np.isfinite(v))
             kept = f"; the last good checkpoint is in {self.run_dir.path}" if self.run_dir and self.run_dir.has_checkpoint() else ""
             raise NonFiniteLoss(f"non-finite loss at interaction {self.counter.count} ({bad}){kept}")
         self.last_losses = metrics
+        if self.losses_log is not None:
+            self.losses_log.append({"interactions": self.counter.count, "learner_steps": self.t, **metrics})
         self._host_actor = None
         return metrics
 
@@ -236,7 +282,7 @@ class Learner:
                 and ev.mean >= cfg.expert_fraction * cfg.expert_return):
             self.interactions_to_expert = self.counter.count
         if self.tb is not None:
-            for key in ("eval_return_mean", "train_return_recent", "critic_loss", "actor_loss", "q_mean"):
+            for key in ("eval_return_mean", "train_return_recent", *self.last_losses):
                 if np.isfinite(row[key]):
                     self.tb.add_scalar(key, row[key], self.counter.count)
         stop = cfg.stop_at_return is not None and ev.mean >= cfg.stop_at_return
@@ -255,6 +301,7 @@ class Learner:
 
             self.tb = SummaryWriter(str(self.run_dir.path / "tb"))
         start, start_t = time.perf_counter(), self.t
+        self._run_start = start
         bar = tqdm(total=cfg.total_steps, initial=self.t, unit="step", disable=not cfg.progress,
                    desc=cfg.env_id, dynamic_ncols=True)
         try:
@@ -309,14 +356,18 @@ class Learner:
             "last_losses": dict(self.last_losses),
             "evaluations": list(self.evaluations),
             "interactions_to_expert": self.interactions_to_expert,
+            "reward_learner": self.reward_learner.state_dict() if self.reward_learner is not None else None,
             "metric_rows": self.metrics.rows if self.metrics else 0,
+            "loss_rows": self.losses_log.rows if self.losses_log else 0,
             "episode_rows": self.episodes_log.rows if self.episodes_log else 0,
             "stopped_early": self.stopped_early,
             "finished": self.finished,
         }
 
-    def save_checkpoint(self, elapsed: float = 0.0) -> None:
+    def save_checkpoint(self, elapsed: float | None = None) -> None:
         """Written only at an episode boundary (or at the end), so the next obs is a fresh reset."""
+        if elapsed is None:  # mid-run: the wall time of this session so far
+            elapsed = time.perf_counter() - self._run_start if self._run_start is not None else 0.0
         state = self.state_dict()
         state["wall_time_s"] = self.wall_time_before + elapsed
         self.run_dir.save_checkpoint(state)
@@ -340,12 +391,16 @@ class Learner:
             self.interactions_to_expert = state["interactions_to_expert"]
             self.stopped_early = state["stopped_early"]
             self.wall_time_before = state.get("wall_time_s", 0.0)
+            if self.reward_learner is not None:
+                self.reward_learner.load_state_dict(state["reward_learner"])
+                self.reward_params = self.reward_learner.params
         except (KeyError, TypeError, ValueError) as exc:
             raise UserError(f"checkpoint does not match this run ({type(exc).__name__}: {exc})") from None
         self.last_checkpoint_t = self.t
         if self.metrics is not None:
             self.metrics.truncate(state["metric_rows"])
             self.episodes_log.truncate(state["episode_rows"])
+            self.losses_log.truncate(state.get("loss_rows", 0))
         self._host_actor = None
         self.finished = state.get("finished", False)
         self.obs = self._reset_episode(update_stats=False)  # its stats were counted before the checkpoint

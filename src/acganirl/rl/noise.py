@@ -21,6 +21,11 @@ class GaussianNoise:
     def __call__(self, rng: np.random.Generator) -> np.ndarray:
         return self.sigma * rng.standard_normal(self.sigma.shape)
 
+    def log_prob(self, noise: np.ndarray) -> float:
+        """log N(noise; 0, sigma^2): the log-density of mu(s) + noise given s (before clipping to the box)."""
+        z = noise / self.sigma
+        return float(-0.5 * np.sum(z**2) - np.sum(np.log(self.sigma)) - 0.5 * z.size * np.log(2 * np.pi))
+
     def state_dict(self) -> dict:
         return {}
 
@@ -46,6 +51,13 @@ class OrnsteinUhlenbeckNoise:
         eps = rng.standard_normal(self.sigma.shape)
         self.x = self.x - self.theta * self.x * self.dt + self.sigma * np.sqrt(self.dt) * eps
         return self.x.copy()
+
+    def log_prob(self, noise: np.ndarray) -> float:
+        """Not a per-step density of the state alone (it depends on the noise history): NaN.
+
+        The MaxEnt IRL phase needs densities and rejects this process.
+        """
+        return float("nan")
 
     def state_dict(self) -> dict:
         return {"x": self.x.copy()}

@@ -1,0 +1,52 @@
+"""How well a recovered cell reward matches the true one on the grid.
+
+* ``reward_correlation``: Pearson correlation of the recovered and the true reward over
+  the S cells (cell rewards only; the known move penalty is left out). Rewards are
+  identifiable only up to a shift (every trajectory visits L cells) and shaping, and
+  Pearson ignores shift and scale.
+* ``expected_value_difference`` (EVD): with pi_rec greedy on Q* of the recovered reward
+  (hard-max planning, infinite horizon, the known move penalty included),
+  EVD = sum_s mu(s) [V*_true(s) - V^{pi_rec}_true(s)] >= 0, both values under the
+  **true** reward; mu is uniform over all cells unless a start distribution is given.
+* ``greedy_agreement``: the fraction of cells where pi_rec's action is optimal under
+  the true reward (within ``tolerance`` of max_a Q*_true, so ties count as agreement).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from acganirl.grid.mdp import GridMDP
+from acganirl.grid.planning import greedy_actions, optimal_q_values, policy_values
+
+
+def reward_correlation(recovered, true) -> float:
+    """Pearson correlation over cells of two [S] rewards."""
+    return float(np.corrcoef(np.asarray(recovered, np.float64), np.asarray(true, np.float64))[0, 1])
+
+
+def expected_value_difference(mdp: GridMDP, true_reward, recovered_reward, start_distribution=None) -> float:
+    """sum_s mu(s) [V*_true(s) - V^{pi_rec}_true(s)], mu uniform when None (module docstring)."""
+    true_reward = jnp.asarray(true_reward, jnp.float32)
+    best = optimal_q_values(mdp, true_reward).max(axis=1)
+    achieved = policy_values(mdp, true_reward, greedy_actions(optimal_q_values(mdp, jnp.asarray(recovered_reward, jnp.float32))))
+    mu = jnp.full(mdp.n_states, 1.0 / mdp.n_states) if start_distribution is None else jnp.asarray(start_distribution)
+    return float(jnp.sum(mu * (best - achieved)))
+
+
+def greedy_agreement(mdp: GridMDP, true_reward, recovered_reward, tolerance: float = 1e-4) -> float:
+    """Fraction of cells where the recovered reward's greedy action is optimal under the true reward."""
+    q_true = optimal_q_values(mdp, jnp.asarray(true_reward, jnp.float32))
+    actions = greedy_actions(optimal_q_values(mdp, jnp.asarray(recovered_reward, jnp.float32)))
+    chosen = q_true[jnp.arange(mdp.n_states), actions]
+    return float(jnp.mean(chosen >= q_true.max(axis=1) - tolerance))
+
+
+def recovery_metrics(mdp: GridMDP, true_reward, recovered_reward, start_distribution=None) -> dict[str, float]:
+    """All three metrics, named as in the module docstring."""
+    return {
+        "reward_correlation": reward_correlation(recovered_reward, true_reward),
+        "expected_value_difference": expected_value_difference(mdp, true_reward, recovered_reward, start_distribution),
+        "greedy_agreement": greedy_agreement(mdp, true_reward, recovered_reward),
+    }

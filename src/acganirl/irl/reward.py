@@ -1,0 +1,167 @@
+"""The learned reward r_phi(s, a) and its MaxEnt IRL training (paper Alg. 2, second loop; eqs. 21-24).
+
+Before every policy update call of the sampling policy's
+:class:`~acganirl.rl.learner.Learner`, r_phi takes ``steps_per_update`` Adam steps
+ascending the eq. 24 surrogate (:func:`~acganirl.irl.maxent.maxent_surrogate`) on
+
+* an expert batch from the mixed set D = D_exp + D_vir: ``batch_size`` pairs of which a
+  fraction ``mix_ratio / (1 + mix_ratio)`` are virtual (``mix_ratio`` virtual pairs per
+  real one; all real when there is no D_vir), and
+* a sample batch replayed from the sampling policy's buffer, each pair with the
+  log-density log pi(a|s) of the policy that took it, stored when it was taken.
+
+The importance-weighting unit is the **transition**. Over 1000-step trajectories,
+trajectory weights exp(sum_t r_t - sum_t log pi_t) differ by hundreds of nats and
+collapse onto one trajectory (effective sample size 1); transition weights
+softmax_j(r_j - log pi_j) over a batch keep an effective sample size in the tens to
+hundreds (logged as ``reward_ess``). The price: the state distribution of the
+samples is treated as the one the reward's partition function integrates over,
+so r_phi learns log pi_E(a|s) plus a state term log d_E(s) / d_pi(s), the
+density-ratio view that also underlies adversarial IRL.
+
+Reward output: ``softplus`` by default, so r_phi >= 0 and ending an episode (which
+bootstraps zero) is never better than staying alive, the same survival bias as
+the generator's reward (see :mod:`acganirl.adversarial.generator_reward`); MaxEnt
+with transition weights fixes r_phi only up to a constant, and without this the
+constant, and with it the sign of the survival bonus, would drift. ``linear`` lifts it.
+A penalty ``l2 * mean(r^2)`` on both batches keeps the scale bounded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax import struct
+
+from acganirl.irl.maxent import effective_sample_size, importance_weights, maxent_surrogate
+from acganirl.nets import MLP
+from acganirl.pairs import PairScaler, sample_rows
+
+
+class RewardNet(nn.Module):
+    """r_phi(s, a): fully connected ReLU layers on the scaled [s, a] (or s alone), one output."""
+
+    hidden: Sequence[int] = (256, 256)
+    output: Literal["softplus", "linear"] = "softplus"
+    state_only: bool = False
+
+    @nn.compact
+    def __call__(self, obs, action):
+        x = obs if self.state_only else jnp.concatenate([obs, action], axis=-1)
+        r = MLP(self.hidden, 1)(x)[..., 0]
+        return jax.nn.softplus(r) if self.output == "softplus" else r
+
+
+@dataclass(frozen=True)
+class MaxEntConfig:
+    """The reward network r_phi and its MaxEnt IRL updates."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    """Widths of the reward network's ReLU layers."""
+    output: Literal["softplus", "linear"] = "softplus"
+    """softplus: r_phi >= 0 (a survival bias on terminating tasks); linear: unbounded."""
+    state_only: bool = False
+    """Reward on s alone instead of (s, a)."""
+    lr: float = 3e-4
+    """Adam learning rate of r_phi."""
+    batch_size: int = 256
+    """Expert pairs (real plus virtual) and sampled pairs per step, each."""
+    steps_per_update: int = 10
+    """Reward steps per policy update call: with ``train_every = 1000`` policy steps per call, 100 policy
+    steps per reward step ("lazy" policy optimisation: the policy never fully re-solves the MDP)."""
+    l2: float = 1e-3
+    """Penalty on mean(r^2) over both batches."""
+    mix_ratio: float = 1.0
+    """Virtual expert pairs per real one in each expert batch (0: real only)."""
+
+
+@struct.dataclass
+class RewardState:
+    params: dict
+    opt_state: optax.OptState
+
+
+def maxent_loss(net: RewardNet, l2: float, params, expert, samples):
+    """-(eq. 24 surrogate) + l2 * mean(r^2), with the diagnostics of the step."""
+    r_expert = net.apply(params, expert["obs"], expert["actions"])
+    r_samples = net.apply(params, samples["obs"], samples["actions"])
+    surrogate = maxent_surrogate(r_expert, r_samples, samples["log_probs"])
+    penalty = l2 * (jnp.mean(r_expert**2) + jnp.mean(r_samples**2))
+    weights = importance_weights(r_samples, samples["log_probs"])
+    return -surrogate + penalty, {
+        "reward_loss": -surrogate,
+        "reward_expert_mean": r_expert.mean(),
+        "reward_sample_mean": r_samples.mean(),
+        "reward_ess": effective_sample_size(weights),
+    }
+
+
+class MaxEntReward:
+    """A :class:`~acganirl.rl.learner.RewardLearner`: r_phi trained by MaxEnt IRL on D_exp + D_vir."""
+
+    metric_names = ("reward_loss", "reward_expert_mean", "reward_sample_mean", "reward_ess")
+
+    def __init__(self, config: MaxEntConfig, real: dict[str, np.ndarray], scaler: PairScaler, seed: int,
+                 virtual: dict[str, np.ndarray] | None = None):
+        self.config = config
+        self.scaler = scaler
+        scale = lambda d: {"obs": np.asarray(scaler.obs(d["obs"]), np.float32),  # noqa: E731
+                           "actions": np.asarray(scaler.actions(d["actions"]), np.float32)}
+        self.real = scale(real)
+        self.virtual = scale(virtual) if virtual is not None and len(virtual["obs"]) and config.mix_ratio > 0 else None
+        n_virtual = round(config.batch_size * config.mix_ratio / (1 + config.mix_ratio)) if self.virtual else 0
+        self.n_real, self.n_virtual = config.batch_size - n_virtual, n_virtual
+        self.net = RewardNet(config.hidden, config.output, config.state_only)
+        self.tx = optax.adam(config.lr)
+        obs_dim, act_dim = self.real["obs"].shape[1], self.real["actions"].shape[1]
+        params = self.net.init(jax.random.key(seed), jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim)))
+        self.state = RewardState(params, self.tx.init(params))
+        self.rng = np.random.default_rng([seed, 2])
+        self._update = jax.jit(self._scan_update)
+
+    @property
+    def params(self):
+        return self.state.params
+
+    def reward_fn(self, params, obs, action, next_obs):
+        return self.net.apply(params, self.scaler.obs(obs), self.scaler.actions(action))
+
+    def _scan_update(self, state: RewardState, expert, samples):
+        def step(state, batches):
+            grads, metrics = jax.grad(lambda p: maxent_loss(self.net, self.config.l2, p, *batches), has_aux=True)(state.params)
+            updates, opt_state = self.tx.update(grads, state.opt_state, state.params)
+            return RewardState(optax.apply_updates(state.params, updates), opt_state), metrics
+
+        state, metrics = jax.lax.scan(step, state, (expert, samples))
+        return state, jax.tree.map(jnp.mean, metrics)
+
+    def expert_batch(self, n_steps: int) -> dict[str, np.ndarray]:
+        batch = sample_rows(self.rng, self.real, (n_steps, self.n_real))
+        if self.n_virtual:
+            virtual = sample_rows(self.rng, self.virtual, (n_steps, self.n_virtual))
+            batch = {k: np.concatenate([batch[k], virtual[k]], axis=1) for k in batch}
+        return batch
+
+    def update(self, learner) -> dict[str, float]:
+        n = self.config.steps_per_update
+        replay = learner.buffer.sample(self.rng, (n, self.config.batch_size))
+        samples = {"obs": np.asarray(self.scaler.obs(replay["obs"]), np.float32),
+                   "actions": np.asarray(self.scaler.actions(replay["actions"]), np.float32),
+                   "log_probs": replay["log_probs"]}
+        self.state, metrics = self._update(self.state, self.expert_batch(n), samples)
+        return {k: float(v) for k, v in jax.device_get(metrics).items()}
+
+    def state_dict(self) -> dict:
+        return {"params": jax.device_get(self.state.params), "opt_state": jax.device_get(self.state.opt_state),
+                "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict) -> None:
+        to_jax = lambda tree: jax.tree.map(jnp.asarray, tree)  # noqa: E731
+        self.state = RewardState(to_jax(state["params"]), to_jax(state["opt_state"]))
+        self.rng.bit_generator.state = state["rng"]

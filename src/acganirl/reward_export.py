@@ -1,0 +1,119 @@
+"""The learned reward r_phi as a product: save, load, wrap an env with it, retrain a policy on it.
+
+A reward file (``reward.msgpack``) holds the network's parameters and
+architecture, the pair scaling it was trained with, and the env id. Loaded, it
+is a plain callable ``reward(obs, action) -> r`` on batches in the environment's
+units, and :class:`LearnedRewardWrapper` puts it into any Gymnasium env.
+``retrain`` trains a fresh DDPG policy from scratch on the frozen reward and
+reports its true-reward return: the test that IRL recovered a reward, not only
+a policy.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import gymnasium as gym
+import jax
+import numpy as np
+from flax import serialization
+
+from acganirl.config import TrainConfig
+from acganirl.demos import atomic_write_bytes
+from acganirl.errors import UserError
+from acganirl.irl.reward import RewardNet
+from acganirl.pairs import PairScaler
+
+
+def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
+    """Write a :class:`~acganirl.irl.reward.MaxEntReward`'s current r_phi."""
+    cfg = reward.config
+    payload = {
+        "format": "acganirl-reward-1",
+        "env_id": env_id,
+        "network": {"hidden": list(cfg.hidden), "output": cfg.output, "state_only": cfg.state_only},
+        "scaler": reward.scaler.to_dict(),
+        "params": jax.device_get(reward.params),
+    }
+    atomic_write_bytes(Path(path), serialization.msgpack_serialize(payload))
+
+
+class LearnedReward:
+    """r_phi(s, a) on raw observations and actions; jitted, batched or single."""
+
+    def __init__(self, params, network: dict, scaler: PairScaler, env_id: str):
+        self.env_id = env_id
+        self.params = params
+        self.net = RewardNet(tuple(network["hidden"]), network["output"], bool(network["state_only"]))
+        self.scaler = scaler
+        self._apply = jax.jit(lambda p, o, a: self.net.apply(p, self.scaler.obs(o), self.scaler.actions(a)))
+
+    def reward_fn(self, params, obs, action, next_obs):
+        """The :data:`acganirl.rl.ddpg.RewardFn` form, for training on the frozen reward."""
+        return self.net.apply(params, self.scaler.obs(obs), self.scaler.actions(action))
+
+    def __call__(self, obs, action) -> np.ndarray:
+        obs, action = np.asarray(obs, np.float32), np.asarray(action, np.float32)
+        single = obs.ndim == 1
+        r = np.asarray(self._apply(self.params, obs.reshape(-1, obs.shape[-1]), action.reshape(-1, action.shape[-1])))
+        return r[0] if single else r
+
+
+def load_reward(path: str | os.PathLike, env_id: str | None = None) -> LearnedReward:
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"reward file {path} does not exist")
+    try:
+        payload = serialization.msgpack_restore(path.read_bytes())
+        if payload.get("format") != "acganirl-reward-1":
+            raise ValueError("not an acganirl reward file")
+        reward = LearnedReward(payload["params"], payload["network"], PairScaler.from_dict(payload["scaler"]),
+                               payload["env_id"])
+    except Exception as exc:  # msgpack raises several types for damaged bytes
+        raise UserError(f"reward file {path} is corrupt or not a reward file ({type(exc).__name__})") from None
+    if env_id is not None and reward.env_id != env_id:
+        raise UserError(f"reward file {path} is for {reward.env_id}, not {env_id}")
+    return reward
+
+
+class LearnedRewardWrapper(gym.Wrapper):
+    """Replace an env's reward by r_phi(s, a); the true reward stays in ``info["true_reward"]``."""
+
+    def __init__(self, env: gym.Env, reward: LearnedReward):
+        super().__init__(env)
+        self.reward = reward
+        self._obs = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._obs = obs
+        return obs, info
+
+    def step(self, action):
+        obs, true_reward, terminated, truncated, info = self.env.step(action)
+        r = float(self.reward(self._obs, action))
+        self._obs = obs
+        return obs, r, terminated, truncated, {**info, "true_reward": true_reward}
+
+
+def find_reward(run_dir: str | os.PathLike) -> Path:
+    path = Path(run_dir)
+    path = path if path.is_file() else path / "reward.msgpack"
+    if not path.is_file():
+        raise UserError(f"no learned reward at {path}: is {run_dir} a finished IRL run directory?")
+    return path
+
+
+def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.PathLike | None = None,
+            config: TrainConfig | None = None, progress: bool = True):
+    """A fresh DDPG policy on the frozen r_phi of ``run_dir``; evaluated on the true reward."""
+    from acganirl.rl.learner import Learner
+
+    reward = load_reward(find_reward(run_dir))
+    base = config or TrainConfig(learning_starts=2_000)
+    cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
+    out = out or Path(run_dir) / f"retrain-s{seed}"
+    learner = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
+    return learner, learner.run()
+
