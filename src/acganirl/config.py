@@ -102,14 +102,16 @@ def to_dict(config) -> dict:
 
 def from_dict(cls, data: dict):
     """Rebuild a nested config dataclass from :func:`to_dict` output."""
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
     kwargs = {}
-    hints = {f.name: f for f in dataclasses.fields(cls)}
     for name, value in data.items():
-        if name not in hints:
+        if name not in names:
             raise ValueError(f"unknown config field {cls.__name__}.{name}")
-        default = hints[name].default_factory if hints[name].default_factory is not dataclasses.MISSING else None
-        if default is not None and dataclasses.is_dataclass(default):
-            value = from_dict(default, value)
+        if dataclasses.is_dataclass(hints[name]) and isinstance(value, dict):
+            value = from_dict(hints[name], value)
         elif isinstance(value, list):
             value = tuple(value)
         kwargs[name] = value

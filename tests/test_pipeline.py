@@ -1,0 +1,160 @@
+"""The pipeline's plumbing on tiny budgets: phases, interaction accounting, outputs, resume, reward export, errors."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from acganirl.adversarial.gan import GANConfig
+from acganirl.bc import BCConfig
+from acganirl.config import TrainConfig
+from acganirl.pipeline import Pipeline, PipelineConfig, resume_pipeline, run_pipeline
+from acganirl.presets import preset_config
+from acganirl.reward_export import LearnedRewardWrapper, load_reward
+
+TINY = TrainConfig(learning_starts=300, train_every=300, eval_every=600, eval_episodes=1, progress=False)
+
+
+def tiny(algo: str, **changes) -> PipelineConfig:
+    base = PipelineConfig(algo=algo, env_id="Pendulum-v1", total_steps=1_800, generator_steps=600, virtual_steps=300,
+                          n_demos=4, generator=TINY, policy=TINY.replace(noise_scale=0.2),
+                          gan=GANConfig(steps=200), bc=BCConfig(steps=200))
+    return base.replace(**changes)
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("algo", ["ac-gan-irl", "gan-irl", "irl"])
+def test_every_interaction_is_counted_and_split_by_phase(algo, tmp_path):
+    summary = run_pipeline(tiny(algo), tmp_path / "run")
+    n = summary["interactions"]
+    assert n["total"] == 1_800 == sum(v for k, v in n.items() if k != "total")
+    if algo == "ac-gan-irl":
+        assert (n["generator"], n["virtual"], n["irl"]) == (600, 300, 900)
+        assert "generator" in summary and summary["generator"]["evaluations"] == 1
+    elif algo == "gan-irl":
+        assert (n["virtual"], n["irl"]) == (0, 1_800)  # the noise GAN takes no environment steps
+    else:
+        assert n == {"total": 1_800, "irl": 1_800}
+    run = tmp_path / "run"
+    for name in ("config.json", "summary.json", "metrics.csv", "learning_curve.png", "reward.msgpack",
+                 "irl/losses.csv", "irl/checkpoint.pkl"):
+        assert (run / name).is_file(), name
+    rows = read_csv(run / "metrics.csv")
+    irl_rows = [r for r in rows if r["phase"] == "irl"]
+    start = n["total"] - n["irl"]
+    assert [int(r["interactions"]) - int(r["phase_interactions"]) for r in irl_rows] == [start] * len(irl_rows)
+    assert all(np.isfinite(float(r["reward_ess"])) for r in irl_rows)
+    losses = read_csv(run / "irl" / "losses.csv")
+    assert losses and {"critic_loss", "actor_loss", "reward_loss", "reward_ess"} <= set(losses[0])
+    if algo == "ac-gan-irl":
+        generator_losses = read_csv(run / "generator" / "losses.csv")
+        assert {"disc_loss", "disc_accuracy_expert", "disc_accuracy_generated", "disc_entropy"} <= set(generator_losses[0])
+    assert summary["policy"]["metric1"].startswith("not reached within") or summary["policy"]["reached_expert"]
+
+
+def test_bc_takes_no_interactions(tmp_path):
+    summary = run_pipeline(tiny("bc"), tmp_path / "run")
+    assert summary["interactions"] == {"total": 0, "bc": 0}
+    assert np.isfinite(summary["policy"]["final_return"])
+
+
+def test_a_finished_run_resumes_to_the_same_summary(tmp_path):
+    first = run_pipeline(tiny("ac-gan-irl"), tmp_path / "run")
+    again = resume_pipeline(tmp_path / "run")
+    for key in ("interactions", "policy", "generator"):
+        assert again[key] == first[key]
+
+
+def test_an_interrupted_irl_phase_resumes_with_its_counter(tmp_path):
+    """Stop after the IRL phase's first checkpoint, as a crash would; resume continues the counter."""
+    config = tiny("ac-gan-irl", total_steps=2_400, policy=TINY.replace(noise_scale=0.2, checkpoint_every=300))
+    reference = run_pipeline(config, tmp_path / "reference")
+    pipeline = Pipeline(config, tmp_path / "run")
+    pipeline.run_generator()
+    virtual = pipeline.collect_virtual()
+
+    class Crash(Exception):
+        pass
+
+    def crash_after_checkpoint(learner, row):
+        if learner.run_dir.has_checkpoint():
+            raise Crash
+
+    import acganirl.pipeline as pipeline_module
+
+    original = pipeline_module.Learner.evaluate_and_log
+
+    def evaluate_then_maybe_crash(self, *a, **k):
+        row = original(self, *a, **k)
+        if self.run_dir.path.name == "irl":
+            crash_after_checkpoint(self, row)
+        return row
+
+    pipeline_module.Learner.evaluate_and_log = evaluate_then_maybe_crash
+    try:
+        with pytest.raises(Crash):
+            pipeline.run_irl(virtual)
+    finally:
+        pipeline_module.Learner.evaluate_and_log = original
+    resumed = resume_pipeline(tmp_path / "run")
+    assert resumed["interactions"] == reference["interactions"]
+    assert resumed["policy"]["final_return"] == pytest.approx(reference["policy"]["final_return"])
+
+
+def test_learned_reward_exports_and_wraps_an_env(tmp_path):
+    run_pipeline(tiny("irl"), tmp_path / "run")
+    reward = load_reward(tmp_path / "run" / "reward.msgpack", env_id="Pendulum-v1")
+    env = LearnedRewardWrapper(gym.make("Pendulum-v1"), reward)
+    obs, _ = env.reset(seed=0)
+    action = env.action_space.sample()
+    _, r, _, _, info = env.step(action)
+    assert np.isfinite(r) and "true_reward" in info
+    assert r == pytest.approx(float(reward(obs, action)), rel=1e-5)
+    batch = reward(np.stack([obs, obs]), np.stack([action, action]))
+    assert batch.shape == (2,) and batch[0] == pytest.approx(r, rel=1e-5)
+    assert r >= 0  # the default softplus output
+
+
+def test_presets_differ_where_documented():
+    paper, tuned = preset_config("paper"), preset_config("tuned")
+    assert paper.policy.agent.gamma == paper.generator.agent.gamma == 0.9
+    assert tuned.policy.agent.gamma == 0.99 and paper.n_demos == tuned.n_demos == 32
+    assert paper.policy.train_every == 200 and tuned.policy.train_every == 1_000
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "acganirl", *args], capture_output=True, text=True, timeout=300)
+
+
+def assert_one_line_error(proc, message):
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    lines = [line for line in proc.stderr.strip().splitlines() if "Location" not in line]
+    assert len(lines) == 1 and lines[0].startswith("acganirl: error: ") and message in lines[0], proc.stderr
+
+
+def test_train_rejects_bad_input_in_one_line(tmp_path):
+    assert_one_line_error(run_cli("train", "--algo", "gail"), "unknown algorithm 'gail'")
+    assert_one_line_error(run_cli("train", "--preset", "fast"), "unknown preset 'fast'")
+    assert_one_line_error(run_cli("train", "--env", "Hopper-v5", "--demos", "data/demos/Pendulum-v1.npz",
+                                  "--run-dir", str(tmp_path / "r")), "are for Pendulum-v1, not Hopper-v5")
+    assert not (tmp_path / "r").exists()
+    assert_one_line_error(run_cli("train", "--env", "NoSuchEnv-v0", "--run-dir", str(tmp_path / "r")),
+                          "unknown environment")
+    assert_one_line_error(run_cli("train", "--steps", "1000", "--generator-steps", "5000",
+                                  "--run-dir", str(tmp_path / "r")), "leaves nothing")
+    assert_one_line_error(run_cli("reward", str(tmp_path)), "no learned reward")
+    assert_one_line_error(run_cli("train", "--resume", str(tmp_path / "nowhere")), "is not a run directory")
+
+
+def test_corrupt_reward_file_is_one_line_error(tmp_path):
+    bad = tmp_path / "reward.msgpack"
+    bad.write_bytes(b"\x00garbage")
+    assert_one_line_error(run_cli("retrain", str(bad)), "is corrupt")
