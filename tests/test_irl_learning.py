@@ -9,6 +9,7 @@ trained on the recovered reward.
 import numpy as np
 import pytest
 
+from acganirl.adversarial.gan import GANConfig
 from acganirl.config import TrainConfig
 from acganirl.pipeline import PipelineConfig, run_pipeline
 from acganirl.reward_export import retrain
@@ -26,7 +27,7 @@ def config(algo: str, env_id: str) -> PipelineConfig:
     budget, generator_steps, virtual_steps, threshold = SETTINGS[env_id]
     return PipelineConfig(algo=algo, env_id=env_id, seed=0, total_steps=budget, generator_steps=generator_steps,
                           virtual_steps=virtual_steps, expert_return=threshold, stop_at_expert=True,
-                          generator=QUIET, policy=QUIET.replace(noise_scale=0.2))
+                          generator=QUIET, policy=QUIET.replace(noise_scale=0.2), gan=GANConfig(steps=3_000))
 
 
 def check_reaches(summary: dict, threshold: float) -> None:

@@ -39,8 +39,8 @@ def test_inverted_pendulum_expert_balances():
     assert ev.mean >= 950
 
 
-def test_demo_command_prints_the_table():
-    proc = subprocess.run([sys.executable, "-m", "acganirl", "demo", "--episodes", "2"], capture_output=True,
+def test_shipped_command_prints_the_table():
+    proc = subprocess.run([sys.executable, "-m", "acganirl", "shipped", "--episodes", "2"], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     for name in REQUIRED:

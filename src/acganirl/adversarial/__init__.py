@@ -1,4 +1,4 @@
-"""The adversarial phase: the discriminator D(s, a) and (to come) the generators that play against it."""
+"""The adversarial phase: the discriminator D(s, a), the AC generator's reward from it, and the noise GAN."""
 
 from acganirl.adversarial.discriminator import (
     Discriminator,

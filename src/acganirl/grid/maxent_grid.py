@@ -28,8 +28,8 @@ from flax import struct
 from acganirl.errors import UserError
 from acganirl.grid.mdp import GridMDP
 from acganirl.grid.reward_models import make_reward_model
-from acganirl.grid.soft_planning import (VisitationWeighting, demo_log_likelihood, demo_visitation, reward_gradient,
-                                         soft_value_iteration, state_visitation)
+from acganirl.grid.soft_planning import (VisitationWeighting, demo_counts, demo_visitation, expected_counts,
+                                         soft_value_iteration, trajectory_log_likelihood)
 
 
 @dataclass(frozen=True)
@@ -85,16 +85,16 @@ def make_maxent_trainer(mdp: GridMDP, config: MaxEntGridConfig = MaxEntGridConfi
 
     def train(trajectories, weights=None) -> MaxEntResult:
         length = trajectories.shape[1]
-        demo_visits = demo_visitation(trajectories, mdp.n_states, weights)
+        start = demo_visitation(trajectories[:, :1], mdp.n_states, weights)[0]
+        demo = demo_counts(mdp, trajectories, weights, config.weighting)
 
         def iteration(state: _TrainState, _):
             reward, pullback = jax.vjp(model.apply, state.params)
-            log_policy, _ = soft_value_iteration(mdp, reward, length, config.unroll)
-            expected_visits = state_visitation(mdp, log_policy, demo_visits[0], config.unroll)
-            ascent = reward_gradient(mdp, demo_visits, expected_visits, config.weighting)
+            soft = soft_value_iteration(mdp, reward, length, config.unroll)
+            ascent = demo - expected_counts(mdp, soft.policy, start, config.weighting, config.unroll)
             (grads,) = pullback(-ascent)  # optax minimises: descend the negative log-likelihood
             updates, opt_state = optimizer.update(grads, state.opt_state, state.params)
-            metrics = (demo_log_likelihood(mdp, log_policy, trajectories, weights, config.weighting),
+            metrics = (trajectory_log_likelihood(mdp, reward, soft.values, trajectories, weights, config.weighting),
                        jnp.abs(ascent).sum())
             return _TrainState(optax.apply_updates(state.params, updates), opt_state), metrics
 

@@ -6,8 +6,10 @@ is a new pair, not a new trainer.
 
 * ``"tabular"``: one weight per cell, initialised to zero (Ziebart et al. 2008).
 * ``"conv"``: deep MaxEnt IRL (Wulfmeier et al. 2015): ReLU convolutions over the
-  [N, N, F] features of :mod:`acganirl.grid.features`, 'SAME' padding, then a
-  1 x 1 convolution to one reward per cell.
+  [N, N, F] features of :mod:`acganirl.grid.features` (k x k kernels, zero 'SAME'
+  padding), then a 1 x 1 convolution to one reward per cell. Each convolution is
+  written as a Dense layer on the k x k patches around every cell (im2col): XLA's
+  CPU convolution ran 10x slower at this size (30 x 30 x 32 channels).
 """
 
 from __future__ import annotations
@@ -30,8 +32,17 @@ class ConvReward(nn.Module):
     def __call__(self, features):
         x = features
         for width in self.widths:
-            x = nn.relu(nn.Conv(width, (self.kernel, self.kernel), padding="SAME")(x))
-        return nn.Conv(1, (1, 1))(x).reshape(-1)
+            x = nn.relu(nn.Dense(width)(patches(x, self.kernel)))
+        return nn.Dense(1)(x).reshape(-1)
+
+
+def patches(image, kernel: int):
+    """[N, N, C] -> [N, N, kernel * kernel * C]: each cell's k x k neighbourhood, zero-padded at the border."""
+    if kernel == 1:
+        return image
+    pad, n = kernel // 2, image.shape[0]
+    padded = jnp.pad(image, ((pad, kernel - 1 - pad), (pad, kernel - 1 - pad), (0, 0)))
+    return jnp.concatenate([padded[i:i + n, j:j + n] for i in range(kernel) for j in range(kernel)], axis=-1)
 
 
 class RewardModel(NamedTuple):

@@ -1,4 +1,4 @@
-"""The MaxEnt IRL phase: the importance-weighted reward gradient (and, to come, the sampling policy loop)."""
+"""The MaxEnt IRL phase: the importance-weighted reward gradient and the reward network it trains."""
 
 from acganirl.irl.maxent import effective_sample_size, importance_weights, maxent_surrogate
 
