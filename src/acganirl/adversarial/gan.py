@@ -56,8 +56,11 @@ class GANConfig:
     """Widths of the generator's ReLU layers."""
     generator_lr: float = 2e-4
     """Adam learning rate of G (beta1 = 0.5, the usual GAN setting)."""
-    discriminator: DiscriminatorConfig = DiscriminatorConfig(lr=2e-4, beta1=0.5)
-    """D: the same architecture and penalty as the AC generator's."""
+    discriminator: DiscriminatorConfig = DiscriminatorConfig(lr=2e-4, beta1=0.5, grad_penalty=0.0)
+    """D: the AC generator's architecture. Tuned for this generator: without the gradient penalty.
+    With the AC generator's penalty (weight 10) the noise generator collapsed onto a narrow mode of a
+    2-D Gaussian in 3,000 steps (std 0.04 and 0.19 against 0.5 and 2.0) and needed 10,000 to recover;
+    without it, it matched both moments in 3,000 (tests/test_irl_parts.py)."""
     steps: int = 10_000
     """Alternating D and G steps."""
     saturating: bool = False

@@ -44,7 +44,7 @@ class MaxEntGridConfig:
     """Reward updates (the paper's 1000); each runs soft value iteration and visitation once."""
     weighting: VisitationWeighting = "uniform"
     """Time weights of the visitation gap: ``"uniform"`` (counts over all L cells) or ``"discounted"`` (gamma^t)."""
-    conv_widths: tuple[int, ...] = (32, 32)
+    conv_widths: tuple[int, ...] = (16, 16)
     """Channels of the conv model's ReLU layers."""
     conv_kernel: int = 3
     """Side of the conv model's square kernels."""

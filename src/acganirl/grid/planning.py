@@ -59,6 +59,11 @@ def optimal_values(mdp: GridMDP, cell_reward, tolerance=DEFAULT_TOLERANCE):
     return optimal_q_values(mdp, cell_reward, tolerance).max(axis=1)
 
 
+def optimal_value_map(mdp: GridMDP, cell_reward, tolerance=DEFAULT_TOLERANCE):
+    """[N, N] hard-optimal value V* under ``cell_reward`` [S] (the value maps of Fig. 4)."""
+    return optimal_values(mdp, cell_reward, tolerance).reshape(mdp.size, mdp.size)
+
+
 def greedy_actions(q_values):
     """argmax_a Q(s, a) per state, ties to the lowest action index; [S, A] -> [S] int."""
     return jnp.argmax(q_values, axis=1)

@@ -9,7 +9,7 @@ is a new pair, not a new trainer.
   [N, N, F] features of :mod:`acganirl.grid.features` (k x k kernels, zero 'SAME'
   padding), then a 1 x 1 convolution to one reward per cell. Each convolution is
   written as a Dense layer on the k x k patches around every cell (im2col): XLA's
-  CPU convolution ran 10x slower at this size (30 x 30 x 32 channels).
+  CPU convolution ran 10x slower at this size (30 x 30 cells, 32 channels).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from acganirl.errors import UserError
 class ConvReward(nn.Module):
     """Cell reward from per-cell features: [N, N, F] -> [N * N]."""
 
-    widths: Sequence[int] = (32, 32)
+    widths: Sequence[int] = (16, 16)
     kernel: int = 3
 
     @nn.compact
@@ -52,7 +52,7 @@ class RewardModel(NamedTuple):
     """params -> cell reward [S]."""
 
 
-def make_reward_model(kind: str, n_states: int, features=None, widths: Sequence[int] = (32, 32),
+def make_reward_model(kind: str, n_states: int, features=None, widths: Sequence[int] = (16, 16),
                       kernel: int = 3) -> RewardModel:
     """The ``"tabular"`` or ``"conv"`` model (module docstring); ``"conv"`` needs ``features`` [N, N, F]."""
     if kind == "tabular":

@@ -75,6 +75,11 @@ def soft_value_iteration(mdp: GridMDP, cell_reward, horizon: int, unroll: int = 
     return SoftPolicy(policy=policy, values=jnp.concatenate([v0[None], later_values]))
 
 
+def soft_value_map(mdp: GridMDP, cell_reward, horizon: int):
+    """[N, N] soft value V_0 of an L-cell horizon under ``cell_reward`` [S]."""
+    return soft_value_iteration(mdp, cell_reward, horizon).values[0].reshape(mdp.size, mdp.size)
+
+
 @partial(jax.jit, static_argnames=("unroll",))
 def state_visitation(mdp: GridMDP, policy, start_distribution, unroll: int = 1):
     """Per-step state distributions d_t [L, S] of ``policy`` [L-1, A, S] from ``start_distribution`` [S]; sums to L."""

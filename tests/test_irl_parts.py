@@ -1,0 +1,83 @@
+"""The parts the IRL phase is built from, each on tiny inputs with known answers."""
+
+import jax
+import numpy as np
+import pytest
+
+from acganirl.adversarial.gan import GANConfig, NoiseGAN
+from acganirl.bc import BCConfig, train_bc
+from acganirl.config import TrainConfig
+from acganirl.envs import EVAL_SEED_OFFSET, evaluate, make_env
+from acganirl.experts import shipped
+from acganirl.irl.reward import MaxEntConfig, MaxEntReward
+from acganirl.pairs import PairScaler
+from acganirl.rl.learner import Learner
+
+
+def test_buffer_stores_the_behaviour_policys_log_density():
+    cfg = TrainConfig(env_id="Pendulum-v1", total_steps=700, learning_starts=300, train_every=100, eval_every=10_000,
+                      noise_scale=0.2, progress=False)
+    learner = Learner(cfg)
+    while learner.t < 700:
+        learner.step()
+    b = learner.buffer
+    width = learner.agent.high - learner.agent.low
+    np.testing.assert_allclose(b.log_probs[:300], -np.log(width).sum(), rtol=1e-6)  # uniform on the box
+    # after learning starts: log N(a_pre; mu(s), sigma^2) of the noise that was drawn, before clipping
+    sigma = 0.2 * learner.agent.half_range
+    peak = -np.log(sigma).sum() - 0.5 * len(sigma) * np.log(2 * np.pi)
+    assert np.all(b.log_probs[300:700] <= peak + 1e-5) and np.all(np.isfinite(b.log_probs[300:700]))
+    assert b.log_probs[300:700].std() > 0
+
+
+class FakeLearner:
+    def __init__(self, buffer):
+        self.buffer = buffer
+
+
+def test_maxent_update_raises_expert_reward_over_samples_and_mixes_virtual_pairs():
+    from acganirl.rl.buffer import ReplayBuffer
+
+    rng = np.random.default_rng(0)
+    expert = {"obs": rng.normal(1.0, 0.2, (500, 2)).astype(np.float32), "actions": np.full((500, 1), 0.5, np.float32)}
+    virtual = {"obs": rng.normal(1.0, 0.2, (100, 2)).astype(np.float32), "actions": np.full((100, 1), 0.5, np.float32)}
+    scaler = PairScaler.from_data(expert["obs"], np.array([-1.0]), np.array([1.0]))
+    reward = MaxEntReward(MaxEntConfig(hidden=(32,), batch_size=64, steps_per_update=50, lr=3e-3, mix_ratio=3.0),
+                          expert, scaler, seed=0, virtual=virtual)
+    assert (reward.n_real, reward.n_virtual) == (16, 48)
+    buffer = ReplayBuffer(1000, 2, 1)
+    for _ in range(1000):  # uniform random behaviour: log-density log(1/2) of a in [-1, 1]
+        buffer.add(rng.normal(-1.0, 0.5, 2), rng.uniform(-1, 1, 1), 0.0, np.zeros(2), False, np.log(0.5))
+    before = reward.update(FakeLearner(buffer))
+    for _ in range(5):
+        after = reward.update(FakeLearner(buffer))
+    assert after["reward_expert_mean"] - after["reward_sample_mean"] > before["reward_expert_mean"] - before["reward_sample_mean"]
+    assert 1.0 <= after["reward_ess"] <= 64
+    r_expert = reward.reward_fn(reward.params, expert["obs"][:50], expert["actions"][:50], None)
+    r_random = reward.reward_fn(reward.params, buffer.obs[:50], buffer.actions[:50], None)
+    assert float(np.mean(r_expert)) > float(np.mean(r_random))
+    assert float(np.min(r_random)) >= 0.0  # softplus output
+
+
+def test_noise_gan_matches_the_moments_of_a_gaussian_dataset():
+    rng = np.random.default_rng(0)
+    data = {"obs": rng.normal([2.0, -1.0], [0.5, 2.0], (4000, 2)).astype(np.float32),
+            "actions": np.clip(rng.normal(0.3, 0.2, (4000, 1)), -1, 1).astype(np.float32)}
+    scaler = PairScaler.from_data(data["obs"], np.array([-1.0]), np.array([1.0]))
+    gan = NoiseGAN(GANConfig(hidden=(64, 64), steps=3000), scaler, 2, 1)
+    state, history = gan.train(gan.init(jax.random.key(0)), data, np.random.default_rng(1))
+    fake = gan.sample(state, 4000, seed=2)
+    np.testing.assert_allclose(fake["obs"].mean(0), [2.0, -1.0], atol=0.3)
+    np.testing.assert_allclose(fake["obs"].std(0), [0.5, 2.0], rtol=0.3)
+    assert abs(fake["actions"].mean() - 0.3) < 0.1
+    assert 0.3 < history[-1]["disc_accuracy_expert"] < 0.8  # D near chance: the generator caught up
+
+
+def test_behaviour_cloning_imitates_the_inverted_pendulum_expert():
+    train, _, _ = shipped("InvertedPendulum-v5")
+    env = make_env("InvertedPendulum-v5")
+    scaler = PairScaler.from_data(train.obs, env.action_space.low, env.action_space.high)
+    policy, history = train_bc(BCConfig(steps=2000), {"obs": train.obs, "actions": train.actions}, scaler,
+                               env.action_space.low, env.action_space.high, seed=0)
+    assert history[-1]["bc_loss"] < history[0]["bc_loss"]
+    assert evaluate(policy, env, 3, EVAL_SEED_OFFSET).mean >= 900
