@@ -24,7 +24,9 @@ bootstraps zero) is never better than staying alive, the same survival bias as
 the generator's reward (see :mod:`acganirl.adversarial.generator_reward`); MaxEnt
 with transition weights fixes r_phi only up to a constant, and without this the
 constant, and with it the sign of the survival bonus, would drift. ``linear`` lifts it.
-A penalty ``l2 * mean(r^2)`` on both batches keeps the scale bounded.
+A penalty ``l2 * mean(r^2)`` on both batches keeps the scale bounded, and a gradient
+penalty on interpolated pairs (as the discriminator's) keeps r_phi sloped towards the
+demonstrations where the policy's samples do not reach them yet.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ import numpy as np
 import optax
 from flax import struct
 
+from acganirl.adversarial.discriminator import gradient_penalty
 from acganirl.irl.maxent import effective_sample_size, importance_weights, maxent_surrogate
 from acganirl.nets import MLP
 from acganirl.pairs import PairScaler, sample_rows
@@ -77,6 +80,12 @@ class MaxEntConfig:
     steps per reward step ("lazy" policy optimisation: the policy never fully re-solves the MDP)."""
     l2: float = 1e-3
     """Penalty on mean(r^2) over both batches."""
+    grad_penalty: float = 10.0
+    """Weight of E[(|grad_x r(x)| - 1)^2] on interpolates of expert and sampled pairs (as D's). Without it,
+    once the policy's samples and the demonstrations stop overlapping, r_phi grows without bound on the
+    expert pairs and sits at the softplus floor everywhere the policy goes: a reward with no slope to
+    climb (HalfCheetah-v5: expert reward mean 250, sample mean 0.08, returns stuck at -600 after 46k steps).
+    With it, r_phi rises with slope about one from the policy's pairs towards the expert's."""
     mix_ratio: float = 1.0
     """Virtual expert pairs per real one in each expert batch (0: real only)."""
 
@@ -85,15 +94,21 @@ class MaxEntConfig:
 class RewardState:
     params: dict
     opt_state: optax.OptState
+    key: jax.Array
 
 
-def maxent_loss(net: RewardNet, l2: float, params, expert, samples):
-    """-(eq. 24 surrogate) + l2 * mean(r^2), with the diagnostics of the step."""
+def maxent_loss(net: RewardNet, l2: float, grad_weight: float, params, expert, samples, key):
+    """-(eq. 24 surrogate) + l2 * mean(r^2) + the gradient penalty, with the diagnostics of the step."""
     r_expert = net.apply(params, expert["obs"], expert["actions"])
     r_samples = net.apply(params, samples["obs"], samples["actions"])
     surrogate = maxent_surrogate(r_expert, r_samples, samples["log_probs"])
     penalty = l2 * (jnp.mean(r_expert**2) + jnp.mean(r_samples**2))
     weights = importance_weights(r_samples, samples["log_probs"])
+    if grad_weight > 0:
+        pairs = {"obs": samples["obs"], "actions": samples["actions"]}
+        n = min(len(expert["obs"]), len(pairs["obs"]))
+        take = lambda d: {k: v[:n] for k, v in d.items()}  # noqa: E731
+        penalty = penalty + grad_weight * gradient_penalty(lambda o, a: net.apply(params, o, a), take(expert), take(pairs), key)
     return -surrogate + penalty, {
         "reward_loss": -surrogate,
         "reward_expert_mean": r_expert.mean(),
@@ -120,8 +135,9 @@ class MaxEntReward:
         self.net = RewardNet(config.hidden, config.output, config.state_only)
         self.tx = optax.adam(config.lr)
         obs_dim, act_dim = self.real["obs"].shape[1], self.real["actions"].shape[1]
-        params = self.net.init(jax.random.key(seed), jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim)))
-        self.state = RewardState(params, self.tx.init(params))
+        init_key, key = jax.random.split(jax.random.key(seed))
+        params = self.net.init(init_key, jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim)))
+        self.state = RewardState(params, self.tx.init(params), key)
         self.rng = np.random.default_rng([seed, 2])
         self._update = jax.jit(self._scan_update)
 
@@ -133,10 +149,14 @@ class MaxEntReward:
         return self.net.apply(params, self.scaler.obs(obs), self.scaler.actions(action))
 
     def _scan_update(self, state: RewardState, expert, samples):
+        cfg = self.config
+
         def step(state, batches):
-            grads, metrics = jax.grad(lambda p: maxent_loss(self.net, self.config.l2, p, *batches), has_aux=True)(state.params)
+            key, sub = jax.random.split(state.key)
+            loss = lambda p: maxent_loss(self.net, cfg.l2, cfg.grad_penalty, p, *batches, sub)  # noqa: E731
+            grads, metrics = jax.grad(loss, has_aux=True)(state.params)
             updates, opt_state = self.tx.update(grads, state.opt_state, state.params)
-            return RewardState(optax.apply_updates(state.params, updates), opt_state), metrics
+            return RewardState(optax.apply_updates(state.params, updates), opt_state, key), metrics
 
         state, metrics = jax.lax.scan(step, state, (expert, samples))
         return state, jax.tree.map(jnp.mean, metrics)
@@ -159,9 +179,10 @@ class MaxEntReward:
 
     def state_dict(self) -> dict:
         return {"params": jax.device_get(self.state.params), "opt_state": jax.device_get(self.state.opt_state),
-                "rng": self.rng.bit_generator.state}
+                "key": np.asarray(jax.random.key_data(self.state.key)), "rng": self.rng.bit_generator.state}
 
     def load_state_dict(self, state: dict) -> None:
         to_jax = lambda tree: jax.tree.map(jnp.asarray, tree)  # noqa: E731
-        self.state = RewardState(to_jax(state["params"]), to_jax(state["opt_state"]))
+        self.state = RewardState(to_jax(state["params"]), to_jax(state["opt_state"]),
+                                 jax.random.wrap_key_data(jnp.asarray(state["key"])))
         self.rng.bit_generator.state = state["rng"]
