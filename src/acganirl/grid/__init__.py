@@ -23,6 +23,7 @@ __all__ = [
     "greedy_actions", "optimal_q_values", "optimal_value_map", "optimal_values", "policy_values",
     "RewardMap", "RewardMapConfig", "generate_reward_map", "load_reward_map", "save_reward_map",
     "ConvReward", "make_reward_model", "SoftPolicy", "demo_counts", "demo_visitation", "expected_counts",
-    "maxent_gradient", "maxent_log_likelihood", "soft_value_iteration", "soft_value_map", "state_visitation", "time_weights",
+    "maxent_gradient", "maxent_log_likelihood", "soft_value_iteration", "soft_value_map", "state_visitation",
+    "time_weights",
     "trajectory_log_likelihood",
 ]

@@ -30,7 +30,8 @@ def expected_value_difference(mdp: GridMDP, true_reward, recovered_reward, start
     """sum_s mu(s) [V*_true(s) - V^{pi_rec}_true(s)], mu uniform when None (module docstring)."""
     true_reward = jnp.asarray(true_reward, jnp.float32)
     best = optimal_q_values(mdp, true_reward).max(axis=1)
-    achieved = policy_values(mdp, true_reward, greedy_actions(optimal_q_values(mdp, jnp.asarray(recovered_reward, jnp.float32))))
+    recovered_policy = greedy_actions(optimal_q_values(mdp, jnp.asarray(recovered_reward, jnp.float32)))
+    achieved = policy_values(mdp, true_reward, recovered_policy)
     mu = jnp.full(mdp.n_states, 1.0 / mdp.n_states) if start_distribution is None else jnp.asarray(start_distribution)
     return float(jnp.sum(mu * (best - achieved)))
 

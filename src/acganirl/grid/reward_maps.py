@@ -99,7 +99,7 @@ def load_reward_map(path) -> RewardMap:
 
 
 def save_reward_map(path, reward_map: RewardMap) -> None:
-    """Write ``reward_map.cells`` as a 0/1 ``.csv`` or a black-and-white ``.png`` (readable by :func:`load_reward_map`)."""
+    """Write ``reward_map.cells`` as a 0/1 ``.csv`` or a black-and-white ``.png``, as :func:`load_reward_map` reads."""
     path = Path(path)
     cells = reward_map.cells.astype(np.uint8)
     if path.suffix.lower() == ".png":

@@ -156,6 +156,7 @@ def trajectory_log_likelihood(mdp: GridMDP, cell_reward, values, trajectories, w
     return jnp.sum(normalized_weights(n, weights).astype(values.dtype) * (log_step @ w_t))
 
 
+@partial(jax.jit, static_argnames=("weighting",))
 def maxent_log_likelihood(mdp: GridMDP, cell_reward, trajectories, weights=None,
                           weighting: VisitationWeighting = "uniform"):
     """The demonstrations' log-likelihood under the soft-optimal policy of ``cell_reward`` [S]."""
@@ -163,6 +164,7 @@ def maxent_log_likelihood(mdp: GridMDP, cell_reward, trajectories, weights=None,
     return trajectory_log_likelihood(mdp, cell_reward, soft.values, trajectories, weights, weighting)
 
 
+@partial(jax.jit, static_argnames=("weighting",))
 def maxent_gradient(mdp: GridMDP, cell_reward, trajectories, weights=None,
                     weighting: VisitationWeighting = "uniform"):
     """sum_t w_t (D_t - d_t) [S], the ascent direction of the log-likelihood in r: soft value iteration,
