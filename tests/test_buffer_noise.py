@@ -57,3 +57,14 @@ def test_running_normalizer_matches_numpy_moments():
     off = RunningNormalizer(2, enabled=False)
     off.update(data)
     assert off.stats()[0].tolist() == [0, 0] and off.stats()[1].tolist() == [1, 1]
+
+
+def test_recent_sampling_draws_only_the_newest_transitions_across_the_ring_wrap():
+    buf = ReplayBuffer(capacity=10, obs_dim=1, action_dim=1)
+    for i in range(13):  # slots hold 10..12 at 0..2 and 3..9 at 3..9
+        buf.add(np.array([i]), np.array([0.0]), 0.0, np.array([i]), False, log_prob=-i)
+    idx = buf.sample_recent_indices(np.random.default_rng(0), (2000,), window=4)
+    values = set(buf.gather(idx)["obs"][:, 0].astype(int))
+    assert values == {9, 10, 11, 12}
+    assert set(buf.gather(idx)["log_probs"].astype(int)) == {-9, -10, -11, -12}
+    assert set(buf.gather(buf.sample_recent_indices(np.random.default_rng(0), (2000,), 50))["obs"][:, 0].astype(int)) == set(range(3, 13))

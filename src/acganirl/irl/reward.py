@@ -7,7 +7,8 @@ ascending the eq. 24 surrogate (:func:`~acganirl.irl.maxent.maxent_surrogate`) o
 * an expert batch from the mixed set D = D_exp + D_vir: ``batch_size`` pairs of which a
   fraction ``mix_ratio / (1 + mix_ratio)`` are virtual (``mix_ratio`` virtual pairs per
   real one; all real when there is no D_vir), and
-* a sample batch replayed from the sampling policy's buffer, each pair with the
+* a sample batch replayed from the ``sample_window`` most recent transitions of the
+  sampling policy's buffer (a mixture of recent policies), each pair with the
   log-density log pi(a|s) of the policy that took it, stored when it was taken.
 
 The importance-weighting unit is the **transition**. Over 1000-step trajectories,
@@ -24,9 +25,8 @@ bootstraps zero) is never better than staying alive, the same survival bias as
 the generator's reward (see :mod:`acganirl.adversarial.generator_reward`); MaxEnt
 with transition weights fixes r_phi only up to a constant, and without this the
 constant, and with it the sign of the survival bonus, would drift. ``linear`` lifts it.
-A penalty ``l2 * mean(r^2)`` on both batches keeps the scale bounded, and a gradient
-penalty on interpolated pairs (as the discriminator's) keeps r_phi sloped towards the
-demonstrations where the policy's samples do not reach them yet.
+A penalty ``l2 * mean(r^2)`` on both batches keeps the scale bounded; a gradient penalty
+on interpolated pairs (as the discriminator's) is an option.
 """
 
 from __future__ import annotations
@@ -80,14 +80,22 @@ class MaxEntConfig:
     steps per reward step ("lazy" policy optimisation: the policy never fully re-solves the MDP)."""
     l2: float = 1e-3
     """Penalty on mean(r^2) over both batches."""
-    grad_penalty: float = 10.0
-    """Weight of E[(|grad_x r(x)| - 1)^2] on interpolates of expert and sampled pairs (as D's). Without it,
-    once the policy's samples and the demonstrations stop overlapping, r_phi grows without bound on the
-    expert pairs and sits at the softplus floor everywhere the policy goes: a reward with no slope to
-    climb (HalfCheetah-v5: expert reward mean 250, sample mean 0.08, returns stuck at -600 after 46k steps).
-    With it, r_phi rises with slope about one from the policy's pairs towards the expert's."""
+    grad_penalty: float = 0.0
+    """Weight of E[(|grad_x r(x)| - 1)^2] on interpolates of expert and sampled pairs (as D's); 0 turns it off.
+    Without it, once the policy's samples and the demonstrations stop overlapping, r_phi can grow without
+    bound on the expert pairs and sit at the softplus floor everywhere the policy goes (HalfCheetah-v5:
+    expert reward mean 250, sample mean 0.08 after 46k steps); weight 10 bounds it (5.4 against 1.0) but
+    did not make HalfCheetah learn, and on InvertedPendulum-v5 it kept r_phi from separating expert and
+    sampled pairs at all (1.25 against 1.16 after 20k steps, returns near 50). Off by default."""
     mix_ratio: float = 1.0
     """Virtual expert pairs per real one in each expert batch (0: real only)."""
+    sample_window: int | None = None
+    """Sampled pairs come from this many most recent transitions of the policy's buffer (recent policies);
+    None: the whole buffer. Over the whole buffer, the early uniform-action samples (log-density
+    -sum log(high - low)) outweigh the Gaussian policy's (higher by about 5 nats in 6 dimensions) by e^5
+    in the weights, so in high dimensions the reward is pushed down mostly where the policy no longer
+    goes. A window of 10,000 did not make HalfCheetah-v5 learn either; the default is the setting the
+    learning tests validate."""
 
 
 @struct.dataclass
@@ -170,7 +178,9 @@ class MaxEntReward:
 
     def update(self, learner) -> dict[str, float]:
         n = self.config.steps_per_update
-        replay = learner.buffer.sample(self.rng, (n, self.config.batch_size))
+        buffer = learner.buffer
+        window = self.config.sample_window or buffer.size
+        replay = buffer.gather(buffer.sample_recent_indices(self.rng, (n, self.config.batch_size), window))
         samples = {"obs": np.asarray(self.scaler.obs(replay["obs"]), np.float32),
                    "actions": np.asarray(self.scaler.actions(replay["actions"]), np.float32),
                    "log_probs": replay["log_probs"]}

@@ -45,6 +45,13 @@ class ReplayBuffer:
             raise ValueError("cannot sample from an empty replay buffer")
         return rng.integers(0, self.size, size=shape)
 
+    def sample_recent_indices(self, rng: np.random.Generator, shape, window: int) -> np.ndarray:
+        """Uniform over the ``window`` most recently added transitions (all of them if fewer)."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        back = rng.integers(1, min(window, self.size) + 1, size=shape)
+        return (self.cursor - back) % self.capacity
+
     def gather(self, indices: np.ndarray) -> dict[str, np.ndarray]:
         """The transitions at ``indices`` (any shape), one array per field."""
         return {name: getattr(self, name)[indices] for name in self.FIELDS}

@@ -1,4 +1,4 @@
-"""The five rows of the paper's MuJoCo tables on a grid of envs and seeds: metric 1, metric 2, wall time.
+"""The five rows of the paper's result tables on a grid of envs and seeds: metric 1, metric 2, wall time.
 
 Runs go one after another (two runs sharing 2 cores are slower in total than one
 after the other; BENCHMARKS.md). Each run is a pipeline run directory under
@@ -7,7 +7,7 @@ one resumes from its checkpoints, so the script can be stopped and started again
 The generator-only row comes from the AC-GAN-IRL runs (the generator's actor
 evaluated on the true reward during its adversarial phase).
 
-    python benchmarks/mujoco_irl.py --envs Hopper-v5 HalfCheetah-v5 --seeds 0 1 2 --out benchmarks/results/mujoco
+    python benchmarks/irl_rows.py --envs Hopper-v5 HalfCheetah-v5 --seeds 0 1 2 --out benchmarks/results/mujoco
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ from acganirl.tables import markdown_table
 ROWS = ("ac-gan-irl", "gan-irl", "irl", "bc", "generator-only")
 
 
-def run_one(out: Path, algo: str, env_id: str, seed: int, preset: str, steps: int, generator_steps: int | None) -> dict:
+def run_one(out: Path, algo: str, env_id: str, seed: int, preset: str, steps: int, generator_steps: int | None,
+            virtual_steps: int | None) -> dict:
     run_dir = out / f"{algo}-{env_id}-s{seed}"
     if (run_dir / "summary.json").exists():
         return json.loads((run_dir / "summary.json").read_text())
@@ -37,6 +38,8 @@ def run_one(out: Path, algo: str, env_id: str, seed: int, preset: str, steps: in
     fields = dict(algo=algo, env_id=env_id, seed=seed, total_steps=steps)
     if generator_steps is not None:
         fields["generator_steps"] = generator_steps
+    if virtual_steps is not None:
+        fields["virtual_steps"] = virtual_steps
     return Pipeline(preset_config(preset, **fields), run_dir).run()
 
 
@@ -64,6 +67,7 @@ def main() -> None:
     parser.add_argument("--preset", default="tuned")
     parser.add_argument("--steps", type=int, default=200_000, help="interaction budget of every run")
     parser.add_argument("--generator-steps", type=int, default=None)
+    parser.add_argument("--virtual-steps", type=int, default=None)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/mujoco"))
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -72,7 +76,8 @@ def main() -> None:
         for seed in args.seeds:
             for algo in args.algos:
                 t0 = time.perf_counter()
-                summary = run_one(args.out, algo, env_id, seed, args.preset, args.steps, args.generator_steps)
+                summary = run_one(args.out, algo, env_id, seed, args.preset, args.steps, args.generator_steps,
+                                  args.virtual_steps)
                 results.setdefault((env_id, algo), []).append(summary)
                 print(f"{algo} {env_id} s{seed}: metric 1 {summary['policy'].get('interactions_to_expert')}, "
                       f"final {summary['policy']['final_return']:.1f} ({time.perf_counter() - t0:.0f} s)", flush=True)
