@@ -69,12 +69,18 @@ def main() -> None:
     parser.add_argument("--generator-steps", type=int, default=None)
     parser.add_argument("--virtual-steps", type=int, default=None)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/mujoco"))
+    parser.add_argument("--report-only", action="store_true", help="tabulate the finished runs under --out; run nothing")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     results: dict[tuple[str, str], list[dict]] = {}
     for env_id in args.envs:
         for seed in args.seeds:
             for algo in args.algos:
+                done = args.out / f"{algo}-{env_id}-s{seed}" / "summary.json"
+                if args.report_only:
+                    if done.exists():
+                        results.setdefault((env_id, algo), []).append(json.loads(done.read_text()))
+                    continue
                 t0 = time.perf_counter()
                 summary = run_one(args.out, algo, env_id, seed, args.preset, args.steps, args.generator_steps,
                                   args.virtual_steps)
@@ -106,7 +112,8 @@ def write_report(args, results) -> None:
                              "interactions_to_expert": part.get("interactions_to_expert"),
                              "final_return": part.get("final_return"), "best_return": part.get("best_return"),
                              "wall_time_s": s["wall_time_s"], "interactions_total": s["interactions"]["total"]})
-    text = markdown_table(table, header)
+    seeds = sorted({s["seed"] for runs in results.values() for s in runs})
+    text = markdown_table(table, header) + f"\n\nSeeds: {', '.join(map(str, seeds))} (each row: the runs finished under {args.out})."
     (args.out / "table.md").write_text(text + "\n")
     with open(args.out / "runs.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, list(flat[0]))

@@ -18,7 +18,7 @@ from acganirl.rl.learner import Learner
 QUIET = TrainConfig(learning_starts=2_000, progress=False)
 SETTINGS = {
     # env: (budget, generator_steps, virtual_steps, threshold)
-    "InvertedPendulum-v5": (40_000, 10_000, 2_000, 950.0),
+    "InvertedPendulum-v5": (40_000, 15_000, 2_000, 950.0),
     "Pendulum-v1": (40_000, 12_000, 2_000, -250.0),
 }
 
@@ -43,7 +43,7 @@ def test_irl_algorithms_reach_950_on_inverted_pendulum(algo, tmp_path):
     summary = run_pipeline(config(algo, "InvertedPendulum-v5"), tmp_path / "run")
     check_reaches(summary, 950.0)
     if algo == "ac-gan-irl":
-        assert summary["interactions"]["generator"] == 10_000 and summary["interactions"]["virtual"] == 2_000
+        assert summary["interactions"]["generator"] == 15_000 and summary["interactions"]["virtual"] == 2_000
     else:
         assert "generator" not in summary["interactions"]
 

@@ -36,7 +36,7 @@ def plot_learning_curve(metrics_csv: Path, out_png: Path, title: str, expert_ret
     ax.set_ylabel("true-reward evaluation return")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     fig.savefig(out_png)
     plt.close(fig)
