@@ -158,3 +158,10 @@ def test_corrupt_reward_file_is_one_line_error(tmp_path):
     bad = tmp_path / "reward.msgpack"
     bad.write_bytes(b"\x00garbage")
     assert_one_line_error(run_cli("retrain", str(bad)), "is corrupt")
+
+
+def test_tuned_preset_changes_halfcheetah_only_where_documented():
+    cheetah, hopper = preset_config("tuned", env_id="HalfCheetah-v5"), preset_config("tuned", env_id="Hopper-v5")
+    assert cheetah.generator.agent.td3 and cheetah.policy.agent.td3 and cheetah.generator_reward.reward_form == "airl"
+    assert not hopper.generator.agent.td3 and hopper.generator_reward.reward_form == "gail"
+    assert preset_config("paper", env_id="HalfCheetah-v5").generator_reward.reward_form == "gail"

@@ -130,6 +130,7 @@ def train(argv: list[str]) -> None:
     pre.add_argument("--preset", default="tuned")
     pre.add_argument("--run-dir", type=Path)
     pre.add_argument("--resume", type=Path)
+    pre.add_argument("--env", "--env-id", dest="env_id")  # the tuned preset has per-env settings
     known, rest = pre.parse_known_args(argv)
     for i, arg in enumerate(rest):  # one-line errors for the two names users mistype most, before tyro's box
         value = arg.split("=", 1)[1] if "=" in arg else (rest[i + 1] if i + 1 < len(rest) else "")
@@ -140,7 +141,8 @@ def train(argv: list[str]) -> None:
             raise UserError(f"--resume uses the run's own config; drop {' '.join(rest)}")
         pipeline = Pipeline.resume(known.resume)
     else:
-        config = tyro.cli(PipelineConfig, default=preset_config(known.preset), args=rest, prog="acganirl train",
+        env = {"env_id": known.env_id} if known.env_id else {}
+        config = tyro.cli(PipelineConfig, default=preset_config(known.preset, **env), args=rest, prog="acganirl train",
                           description=TRAIN_USAGE)
         pipeline = Pipeline(config, known.run_dir or Path("runs") / f"{config.algo}-{config.env_id}-s{config.seed}")
     summary = pipeline.run()
@@ -249,6 +251,46 @@ def minari_import(dataset_id: Positional[str], out: Positional[Path], env: str |
     print(f"wrote {demos.n_episodes} episodes ({demos.n_transitions} transitions) of {demos.env_id} to {out}")
 
 
+def gridworld(
+    algo: str = "ac-gan-irl",
+    size: int = 30,
+    demos: int = 10,
+    length: int = 50,
+    seed: int = 0,
+    run_dir: Path | None = None,
+    iterations: int = 1000,
+    learning_rate: float = 0.01,
+    generator_steps: int | None = None,
+    gan_steps: int | None = None,
+    virtual: int | None = None,
+    virtual_share: float | None = None,
+    overwrite: bool = False,
+) -> None:
+    """The paper's grid world (Sec. IV.B): MaxEnt IRL of the reward; metrics, reward and Figure 4 in a run directory.
+
+    Args:
+        algo: ac-gan-irl, gan-irl or irl (the demonstrations alone).
+        size: side of the square grid.
+        demos: expert trajectories.
+        length: cells per trajectory.
+        seed: seeds the reward map, the experts and the generators.
+        run_dir: where the run writes (default: runs/grid-ALGO-sSEED).
+        iterations: MaxEnt IRL reward updates.
+        learning_rate: Adam learning rate of the reward.
+        generator_steps: ac-gan-irl: the AC generator's adversarial training interactions (default 30000).
+        gan_steps: gan-irl: the noise GAN's steps (default 3000).
+        virtual: virtual trajectories (default 50).
+        virtual_share: share of the expert set's weight on the virtual trajectories (default 0.5).
+        overwrite: replace a non-empty run directory.
+    """
+    from acganirl.grid.experiment import format_grid_summary, grid_run_config, run_gridworld
+
+    config = grid_run_config(algo, size, demos, length, seed, iterations, learning_rate, generator_steps, gan_steps,
+                             virtual, virtual_share)
+    run_dir = run_dir or Path("runs") / f"grid-{algo}-s{seed}"
+    print(format_grid_summary(run_gridworld(config, run_dir, overwrite), run_dir))
+
+
 COMMANDS = {
     "demo": demo,
     "shipped": shipped_sets,
@@ -260,6 +302,7 @@ COMMANDS = {
     "demos-info": demos_info,
     "minari-export": minari_export,
     "minari-import": minari_import,
+    "gridworld": gridworld,
 }
 
 

@@ -15,7 +15,8 @@ policy update calls    every 200 steps       every 1000 steps (losses are logged
                        200 steps)            paper does)
 =====================  ====================  ===============================================
 
-Everything the paper does not state (widths, batch sizes, noise, update ratios,
+The tuned preset also changes a few settings per env (:data:`TUNED_BY_ENV`, each
+with the runs that chose it). Everything the paper does not state (widths, batch sizes, noise, update ratios,
 the discriminator's penalty, the reward forms) is the same in both presets and
 is documented on its config field. A preset applies the same settings to every
 algorithm, so the comparison between them is like for like.
@@ -30,8 +31,27 @@ from acganirl.errors import UserError
 from acganirl.pipeline import PipelineConfig
 
 
+def halfcheetah(base: PipelineConfig) -> PipelineConfig:
+    """TD3 for both actor-critics and the zero-centred generator reward logit(D) on HalfCheetah-v5.
+
+    With DDPG the policies saturate their actions and stand still (return about -600); with TD3 and
+    the softplus reward the discriminator wins (accuracy 0.99 and 0.97) and its reward is flat.
+    With TD3 and ``airl`` (the logit, which the gradient penalty keeps sloped and HalfCheetah, which
+    never terminates, cannot exploit by ending episodes) the generator's actor reached 835 after
+    34,000 interactions (seed 0). The MaxEnt IRL phase does not learn HalfCheetah yet (BENCHMARKS.md).
+    """
+    td3 = lambda cfg: replace(cfg, agent=replace(cfg.agent, td3=True))  # noqa: E731
+    return replace(base, generator=td3(base.generator), policy=td3(base.policy),
+                   generator_reward=replace(base.generator_reward, reward_form="airl"))
+
+
+TUNED_BY_ENV: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {"HalfCheetah-v5": halfcheetah}
+"""Per-env changes of the tuned preset, each with the runs that chose it."""
+
+
 def tuned(base: PipelineConfig) -> PipelineConfig:
-    return base
+    """The dataclass defaults, with the per-env changes of :data:`TUNED_BY_ENV`."""
+    return TUNED_BY_ENV.get(base.env_id, lambda c: c)(base)
 
 
 def paper(base: PipelineConfig) -> PipelineConfig:
