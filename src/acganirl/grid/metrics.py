@@ -10,6 +10,10 @@
   **true** reward; mu is uniform over all cells unless a start distribution is given.
 * ``greedy_agreement``: the fraction of cells where pi_rec's action is optimal under
   the true reward (within ``tolerance`` of max_a Q*_true, so ties count as agreement).
+* ``trajectory_returns``: the undiscounted true return of state sequences, each of the
+  L cells paying its reward once and each bump (a step that stays put: there is no
+  "stay" move) the penalty -1, as in :mod:`acganirl.grid.mdp`; it compares virtual
+  experts with the demonstrations.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from acganirl.grid.mdp import GridMDP
+from acganirl.grid.mdp import OFF_GRID_PENALTY, GridMDP
 from acganirl.grid.planning import greedy_actions, optimal_q_values, policy_values
 
 
@@ -42,6 +46,13 @@ def greedy_agreement(mdp: GridMDP, true_reward, recovered_reward, tolerance: flo
     actions = greedy_actions(optimal_q_values(mdp, jnp.asarray(recovered_reward, jnp.float32)))
     chosen = q_true[jnp.arange(mdp.n_states), actions]
     return float(jnp.mean(chosen >= q_true.max(axis=1) - tolerance))
+
+
+def trajectory_returns(cell_reward, states) -> np.ndarray:
+    """[n] undiscounted true returns of state sequences [n, L]: cell rewards plus -1 per bump (module docstring)."""
+    states = np.asarray(states, np.int64)
+    bumps = (states[:, 1:] == states[:, :-1]).sum(axis=1)
+    return np.asarray(cell_reward, np.float64)[states].sum(axis=1) + OFF_GRID_PENALTY * bumps
 
 
 def recovery_metrics(mdp: GridMDP, true_reward, recovered_reward, start_distribution=None) -> dict[str, float]:
