@@ -55,7 +55,10 @@ def row_cells(summaries: list[dict], key: str, irl_phase: bool = False) -> tuple
     finals = [p["final_return"] for p in parts]
     walls = [s["wall_time_s"] for s in summaries]
     fmt = lambda xs: f"{np.mean(xs):.0f} +- {np.std(xs):.0f}"  # noqa: E731
-    m1_text = fmt(m1) + ("" if all(reached) else " (unreached at budget)")
+    if summaries[0]["algo"] == "bc" and key == "policy":  # no interactions: reached or not, nothing to count
+        m1_text = "0" if all(reached) else f"not reached ({len(reached) - sum(reached)} of {len(reached)} below the expert)"
+    else:
+        m1_text = fmt(m1) + ("" if all(reached) else " (unreached runs entered at their budget)")
     return m1_text, f"{sum(reached)}/{len(parts)}", fmt(finals), f"{np.mean(walls) / 60:.1f}"
 
 
