@@ -22,19 +22,19 @@ from acganirl.pipeline import PipelineConfig
 DATA_DIR_HELP = "folder with demos/ and experts/ (default: the repository's data/)"
 
 
-def demo(run_dir: Path = Path("runs/demo"), steps: int = 30_000, seed: int = 0) -> None:
+def demo(run_dir: Path = Path("runs/demo"), steps: int = 40_000, seed: int = 0) -> None:
     """A short AC-GAN-IRL run on InvertedPendulum-v5 from the shipped demonstrations: metrics 1 and 2, a learning curve.
 
     Args:
         run_dir: where the run writes (replaced if it exists).
-        steps: the run's interaction budget (10,000 of them for the AC generator, 2,000 for D_vir).
+        steps: the run's interaction budget (15,000 of them for the AC generator, 2,000 for D_vir).
         seed: the run's seed.
     """
     from acganirl.pipeline import Pipeline
     from acganirl.presets import preset_config
 
     config = preset_config("tuned", algo="ac-gan-irl", env_id="InvertedPendulum-v5", seed=seed, total_steps=steps,
-                           generator_steps=10_000, virtual_steps=2_000)
+                           generator_steps=15_000, virtual_steps=2_000)
     pipeline = Pipeline(config, run_dir, overwrite=True)
     summary = pipeline.run()
     print(format_summary(summary, pipeline.run_dir.path))
