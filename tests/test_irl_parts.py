@@ -2,7 +2,6 @@
 
 import jax
 import numpy as np
-import pytest
 
 from acganirl.adversarial.gan import GANConfig, NoiseGAN
 from acganirl.bc import BCConfig, train_bc

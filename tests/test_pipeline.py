@@ -1,7 +1,6 @@
 """The pipeline's plumbing on tiny budgets: phases, interaction accounting, outputs, resume, reward export, errors."""
 
 import csv
-import json
 import subprocess
 import sys
 

@@ -8,7 +8,6 @@ raises :class:`~acganirl.errors.UserError`, printed as one line
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
