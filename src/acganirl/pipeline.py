@@ -306,10 +306,10 @@ class Pipeline:
             "wall_time_by_phase_s": dict(self.phase_wall),
         }
         if c.algo == "bc":
-            out["policy"] = {"final_return": self.bc_eval["return_mean"], "best_return": self.bc_eval["return_mean"],
-                             "return_std": self.bc_eval["return_std"],
-                             "reached_expert": self.bc_eval["return_mean"] >= c.expert_fraction * self.expert_return,
-                             "interactions_to_expert": 0 if self.bc_eval["return_mean"] >= c.expert_fraction * self.expert_return else None,
+            ret = self.bc_eval["return_mean"]
+            reached = ret >= c.expert_fraction * self.expert_return
+            out["policy"] = {"final_return": ret, "best_return": ret, "return_std": self.bc_eval["return_std"],
+                             "reached_expert": reached, "interactions_to_expert": 0 if reached else None,
                              "interactions_to_expert_irl_phase": None, "final_bc_loss": self.bc_eval["final_bc_loss"]}
             return out
         out["policy"] = _learner_summary(self.policy_learner, c.total_steps, phase_start=self.irl_start)
