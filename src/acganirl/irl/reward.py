@@ -15,7 +15,7 @@ The importance-weighting unit is the **transition**. Over 1000-step trajectories
 trajectory weights exp(sum_t r_t - sum_t log pi_t) differ by hundreds of nats and
 collapse onto one trajectory (effective sample size 1); transition weights
 softmax_j(r_j - log pi_j) over a batch keep more (logged as ``reward_ess``; 3 to 253 of
-256 on Pendulum-v1, but 2 to 5 on HalfCheetah-v5, BENCHMARKS.md). The price: the state distribution of the
+256 on Pendulum-v1, but falling from 250 to 2 on HalfCheetah-v5, BENCHMARKS.md). The price: the state distribution of the
 samples is treated as the one the reward's partition function integrates over,
 so r_phi learns log pi_E(a|s) plus a state term log d_E(s) / d_pi(s), the
 density-ratio view that also underlies adversarial IRL.
