@@ -58,6 +58,28 @@ def test_maxent_update_raises_expert_reward_over_samples_and_mixes_virtual_pairs
     assert float(np.min(r_random)) >= 0.0  # softplus output
 
 
+def test_discriminator_objective_scores_demonstrations_under_the_current_policy():
+    cfg = TrainConfig(env_id="Pendulum-v1", total_steps=500, learning_starts=300, train_every=100, eval_every=10_000,
+                      noise_scale=0.2, progress=False)
+    learner = Learner(cfg)
+    rng = np.random.default_rng(0)
+    expert = {"obs": rng.normal(0.0, 1.0, (50, 3)).astype(np.float32), "actions": rng.uniform(-2, 2, (50, 1)).astype(np.float32)}
+    scaler = PairScaler.from_data(expert["obs"], learner.agent.low, learner.agent.high)
+    reward = MaxEntReward(MaxEntConfig(hidden=(16,), batch_size=8, steps_per_update=2, objective="discriminator"),
+                          expert, scaler, seed=0)
+    batch = reward.expert_batch(2)
+    np.testing.assert_allclose(reward.expert_log_probs(learner, batch), -np.log(4.0), rtol=1e-6)  # uniform on [-2, 2]
+    while learner.t < 400:
+        learner.step()
+    sigma = 0.2 * learner.agent.half_range
+    mean = learner.policy()(batch["raw_obs"].reshape(-1, 3)).reshape(2, 8, 1)
+    z = (batch["raw_actions"] - mean) / sigma
+    hand = -0.5 * z[..., 0] ** 2 - np.log(sigma[0]) - 0.5 * np.log(2 * np.pi)
+    np.testing.assert_allclose(reward.expert_log_probs(learner, batch), hand, rtol=1e-5)
+    metrics = reward.update(learner)
+    assert np.isfinite(metrics["reward_loss"]) and metrics["reward_loss"] > 0  # a cross-entropy
+
+
 def test_noise_gan_matches_the_moments_of_a_gaussian_dataset():
     rng = np.random.default_rng(0)
     data = {"obs": rng.normal([2.0, -1.0], [0.5, 2.0], (4000, 2)).astype(np.float32),

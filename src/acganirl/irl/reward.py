@@ -27,6 +27,15 @@ with transition weights fixes r_phi only up to a constant, and without this the
 constant, and with it the sign of the survival bonus, would drift. ``linear`` lifts it.
 A penalty ``l2 * mean(r^2)`` on both batches keeps the scale bounded; a gradient penalty
 on interpolated pairs (as the discriminator's) is an option.
+
+Objective: ``importance`` ascends eq. 24 with the softmax weights above (the paper's
+estimator). ``discriminator`` minimises the binary cross-entropy of
+D = sigmoid(r_phi - log q) (:func:`~acganirl.irl.maxent.maxent_discriminator_loss`),
+the same MaxEnt gradient under the mixture proposal (p_phi + q) / 2, whose weights
+are bounded. Here log q of a sampled pair is the stored log-density of the policy
+that took it, and log q of a demonstration pair is the current pi_k's density of
+the expert action (the buffer's mixture of recent policies cannot be evaluated at
+pairs it did not produce; the current policy is its newest member).
 """
 
 from __future__ import annotations
@@ -42,7 +51,8 @@ import optax
 from flax import struct
 
 from acganirl.adversarial.discriminator import gradient_penalty
-from acganirl.irl.maxent import effective_sample_size, importance_weights, maxent_surrogate
+from acganirl.irl.maxent import (effective_sample_size, importance_weights, maxent_discriminator_loss,
+                                 maxent_surrogate)
 from acganirl.nets import MLP
 from acganirl.pairs import PairScaler, sample_rows
 
@@ -87,6 +97,11 @@ class MaxEntConfig:
     expert reward mean 250, sample mean 0.08 after 46k steps); weight 10 bounds it (5.4 against 1.0) but
     did not make HalfCheetah learn, and on InvertedPendulum-v5 it kept r_phi from separating expert and
     sampled pairs at all (1.25 against 1.16 after 20k steps, returns near 50). Off by default."""
+    objective: Literal["importance", "discriminator", "logistic"] = "importance"
+    """importance: eq. 24's softmax weights over sampled pairs; discriminator: the binary cross-entropy of
+    sigmoid(r - log q), eq. 24 under the mixture proposal (p_phi + q) / 2 (module docstring); logistic: the
+    cross-entropy of sigmoid(r) with no density, so r learns log d_E(s, a) / d_pi(s, a) (the adversarial
+    imitation reward; not an estimator of eq. 22)."""
     mix_ratio: float = 1.0
     """Virtual expert pairs per real one in each expert batch (0: real only)."""
     sample_window: int | None = None
@@ -105,20 +120,28 @@ class RewardState:
     key: jax.Array
 
 
-def maxent_loss(net: RewardNet, l2: float, grad_weight: float, params, expert, samples, key):
-    """-(eq. 24 surrogate) + l2 * mean(r^2) + the gradient penalty, with the diagnostics of the step."""
+def maxent_loss(net: RewardNet, config: "MaxEntConfig", params, expert, samples, key):
+    """The objective's loss + l2 * mean(r^2) + the gradient penalty, with the diagnostics of the step.
+
+    ``reward_loss`` is -(eq. 24 surrogate) for ``importance`` and the cross-entropy for ``discriminator``.
+    """
+    l2, grad_weight = config.l2, config.grad_penalty
     r_expert = net.apply(params, expert["obs"], expert["actions"])
     r_samples = net.apply(params, samples["obs"], samples["actions"])
-    surrogate = maxent_surrogate(r_expert, r_samples, samples["log_probs"])
+    if config.objective == "discriminator":
+        objective = maxent_discriminator_loss(r_expert, expert["log_probs"], r_samples, samples["log_probs"])
+    elif config.objective == "logistic":
+        objective = maxent_discriminator_loss(r_expert, 0.0, r_samples, 0.0)
+    else:
+        objective = -maxent_surrogate(r_expert, r_samples, samples["log_probs"])
     penalty = l2 * (jnp.mean(r_expert**2) + jnp.mean(r_samples**2))
     weights = importance_weights(r_samples, samples["log_probs"])
     if grad_weight > 0:
-        pairs = {"obs": samples["obs"], "actions": samples["actions"]}
-        n = min(len(expert["obs"]), len(pairs["obs"]))
-        take = lambda d: {k: v[:n] for k, v in d.items()}  # noqa: E731
-        penalty = penalty + grad_weight * gradient_penalty(lambda o, a: net.apply(params, o, a), take(expert), take(pairs), key)
-    return -surrogate + penalty, {
-        "reward_loss": -surrogate,
+        n = min(len(expert["obs"]), len(samples["obs"]))
+        take = lambda d: {k: d[k][:n] for k in ("obs", "actions")}  # noqa: E731
+        penalty = penalty + grad_weight * gradient_penalty(lambda o, a: net.apply(params, o, a), take(expert), take(samples), key)
+    return objective + penalty, {
+        "reward_loss": objective,
         "reward_expert_mean": r_expert.mean(),
         "reward_sample_mean": r_samples.mean(),
         "reward_ess": effective_sample_size(weights),
@@ -135,7 +158,8 @@ class MaxEntReward:
         self.config = config
         self.scaler = scaler
         scale = lambda d: {"obs": np.asarray(scaler.obs(d["obs"]), np.float32),  # noqa: E731
-                           "actions": np.asarray(scaler.actions(d["actions"]), np.float32)}
+                           "actions": np.asarray(scaler.actions(d["actions"]), np.float32),
+                           "raw_obs": np.asarray(d["obs"], np.float32), "raw_actions": np.asarray(d["actions"], np.float32)}
         self.real = scale(real)
         self.virtual = scale(virtual) if virtual is not None and len(virtual["obs"]) and config.mix_ratio > 0 else None
         n_virtual = round(config.batch_size * config.mix_ratio / (1 + config.mix_ratio)) if self.virtual else 0
@@ -161,7 +185,7 @@ class MaxEntReward:
 
         def step(state, batches):
             key, sub = jax.random.split(state.key)
-            loss = lambda p: maxent_loss(self.net, cfg.l2, cfg.grad_penalty, p, *batches, sub)  # noqa: E731
+            loss = lambda p: maxent_loss(self.net, cfg, p, *batches, sub)  # noqa: E731
             grads, metrics = jax.grad(loss, has_aux=True)(state.params)
             updates, opt_state = self.tx.update(grads, state.opt_state, state.params)
             return RewardState(optax.apply_updates(state.params, updates), opt_state, key), metrics
@@ -176,6 +200,14 @@ class MaxEntReward:
             batch = {k: np.concatenate([batch[k], virtual[k]], axis=1) for k in batch}
         return batch
 
+    def expert_log_probs(self, learner, batch: dict[str, np.ndarray]) -> np.ndarray:
+        """log pi_k(a_E | s_E) of the learner's current behaviour policy at demonstration pairs (raw units)."""
+        agent, obs, actions = learner.agent, batch["raw_obs"], batch["raw_actions"]
+        if learner.t < learner.config.learning_starts:
+            return np.full(actions.shape[:-1], -np.sum(np.log(agent.high - agent.low)), np.float32)
+        mean = learner.policy()(obs.reshape(-1, obs.shape[-1])).reshape(actions.shape)
+        return learner.noise.log_prob_batch(actions - mean).astype(np.float32)
+
     def update(self, learner) -> dict[str, float]:
         n = self.config.steps_per_update
         buffer = learner.buffer
@@ -184,7 +216,11 @@ class MaxEntReward:
         samples = {"obs": np.asarray(self.scaler.obs(replay["obs"]), np.float32),
                    "actions": np.asarray(self.scaler.actions(replay["actions"]), np.float32),
                    "log_probs": replay["log_probs"]}
-        self.state, metrics = self._update(self.state, self.expert_batch(n), samples)
+        expert = self.expert_batch(n)
+        expert["log_probs"] = (self.expert_log_probs(learner, expert) if self.config.objective == "discriminator"
+                               else np.zeros(expert["actions"].shape[:-1], np.float32))
+        expert = {k: expert[k] for k in ("obs", "actions", "log_probs")}
+        self.state, metrics = self._update(self.state, expert, samples)
         return {k: float(v) for k, v in jax.device_get(metrics).items()}
 
     def state_dict(self) -> dict:

@@ -23,8 +23,12 @@ class GaussianNoise:
 
     def log_prob(self, noise: np.ndarray) -> float:
         """log N(noise; 0, sigma^2): the log-density of mu(s) + noise given s (before clipping to the box)."""
+        return float(self.log_prob_batch(np.asarray(noise)))
+
+    def log_prob_batch(self, noise: np.ndarray) -> np.ndarray:
+        """log N(noise; 0, sigma^2) summed over the last axis, for any leading shape."""
         z = noise / self.sigma
-        return float(-0.5 * np.sum(z**2) - np.sum(np.log(self.sigma)) - 0.5 * z.size * np.log(2 * np.pi))
+        return -0.5 * np.sum(z**2, -1) - np.sum(np.log(self.sigma)) - 0.5 * z.shape[-1] * np.log(2 * np.pi)
 
     def state_dict(self) -> dict:
         return {}
