@@ -290,6 +290,39 @@ def gridworld(
     print(format_grid_summary(run_gridworld(config, run_dir, overwrite), run_dir))
 
 
+def samples(
+    run_dirs: Positional[tuple[Path, ...]],
+    out: Path = Path("runs/sample-quality"),
+    permutations: int = 200,
+    max_pairs: int = 2_000,
+    seed: int = 0,
+    data_dir: Path | None = None,
+) -> None:
+    """How close each run's virtual samples D_vir, and its training demonstrations, come to the held-out experts.
+
+    Args:
+        run_dirs: ac-gan-irl or gan-irl run directories.
+        out: where sample_quality.md, .csv and .png go.
+        permutations: permutations of the MMD test (its smallest p-value is 1 / (1 + permutations)).
+        max_pairs: pairs drawn from each set when it holds more.
+        seed: seed of the draws, the permutations and the classifier.
+        data_dir: folder with the shipped demos/ (default: the repository's data/).
+    """
+    from acganirl.experts import DEFAULT_DATA_DIR
+    from acganirl.sample_quality import load_run_sets, sample_rows, write_report
+    from acganirl.sample_quality.report import markdown
+
+    if not run_dirs:
+        raise UserError("give at least one run directory")
+    if permutations < 1 or max_pairs < 10:
+        raise UserError("permutations must be at least 1 and max_pairs at least 10")
+    runs = [load_run_sets(run_dir, data_dir or DEFAULT_DATA_DIR) for run_dir in run_dirs]
+    rows = sample_rows(runs, permutations=permutations, max_pairs=max_pairs, seed=seed)
+    paths = write_report(runs, rows, out, seed=seed)
+    print(markdown(rows))
+    print("\n".join(f"  {kind}: {path}" for kind, path in paths.items()))
+
+
 COMMANDS = {
     "demo": demo,
     "shipped": shipped_sets,
@@ -302,6 +335,7 @@ COMMANDS = {
     "minari-export": minari_export,
     "minari-import": minari_import,
     "gridworld": gridworld,
+    "samples": samples,
 }
 
 

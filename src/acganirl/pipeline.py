@@ -18,7 +18,8 @@ algorithms: a fresh stochastic sampling policy pi_k (Gaussian around a fresh DDP
 actor; uniform before ``learning_starts``) with an empty buffer, improved by DDPG
 on r_phi, with ``maxent.steps_per_update`` reward steps per policy update call.
 
-The run directory holds ``config.json``, ``summary.json``, ``metrics.csv`` (every
+The run directory holds ``config.json``, ``split.json`` (the training and held-out
+demonstration episodes, :func:`demo_split`), ``summary.json``, ``metrics.csv`` (every
 true-reward evaluation of every phase, with ``phase`` and both the run's and the
 phase's interactions), ``learning_curve.png``, ``reward.msgpack`` (r_phi), and one
 sub-directory per learner (``generator/``, ``irl/``) with its own checkpoints,
@@ -59,6 +60,8 @@ Algo = Literal["ac-gan-irl", "gan-irl", "irl", "bc"]
 ALGOS = ("ac-gan-irl", "gan-irl", "irl", "bc")
 VIRTUAL_SEED_OFFSET = 3_000_000
 """Start seeds of D_vir's episodes: apart from demonstration (2e6) and evaluation (1e6) seeds."""
+HELDOUT_SHARE = 0.2
+"""Share of the episodes of a user's demonstration file held out from training (:func:`demo_split`)."""
 
 
 @dataclass(frozen=True)
@@ -74,9 +77,9 @@ class PipelineConfig:
     total_steps: Annotated[int, tyro.conf.arg(aliases=("--steps",))] = 60_000
     """Budget of the whole run in environment interactions, the generator's included."""
     demos: str | None = None
-    """Demonstration file (.npz); default: the shipped training split for ``env_id``."""
+    """Demonstration file (.npz), part of it held out (:func:`demo_split`); default: the shipped set for ``env_id``."""
     n_demos: int = 32
-    """Training demonstrations used (the first n episodes of the set; the paper uses 32)."""
+    """Training demonstrations used (the first n episodes of the training split; the paper uses 32)."""
     expert_return: float | None = None
     """The expert's return for metric 1; default: the mean return of the training demonstrations."""
     expert_fraction: float = 1.0
@@ -119,18 +122,31 @@ def check_pipeline_config(config: PipelineConfig) -> None:
         raise UserError("the MaxEnt phase needs action densities: policy.noise must be 'gaussian'")
 
 
-def training_demos(config: PipelineConfig, data_dir: Path = DEFAULT_DATA_DIR) -> Demonstrations:
-    """The first ``n_demos`` episodes of the given file, or of the shipped training split."""
+def demo_split(config: PipelineConfig,
+               data_dir: Path = DEFAULT_DATA_DIR) -> tuple[Demonstrations, Demonstrations, dict]:
+    """(training, held-out, record): the first ``n_demos`` training episodes, the held-out ones that the
+    algorithms never see, and both lists of episode indices in the file (a run's ``split.json``).
+
+    Shipped sets keep their shipped split. A file of E episodes given with ``demos`` holds out
+    max(1, floor(HELDOUT_SHARE * E)) episodes, drawn with the run's seed, but never so many that fewer
+    than ``n_demos`` remain (none when E == n_demos).
+    """
     if config.demos is not None:
         demos = load_demos(config.demos, env=make_env(config.env_id))
+        spare = demos.n_episodes - config.n_demos
+        n_heldout = min(max(1, int(HELDOUT_SHARE * demos.n_episodes)), spare) if spare > 0 else 0
+        train, heldout, split = demos.split(n_heldout, config.seed)
+        split = {"demos": str(config.demos), **split}
     else:
         try:
-            demos, _, _ = shipped(config.env_id, data_dir)
+            train, heldout, entry = shipped(config.env_id, data_dir)
         except UserError as exc:
             raise UserError(f"{exc}; pass --demos PATH with demonstrations for {config.env_id}") from None
-    if demos.n_episodes < config.n_demos:
-        raise UserError(f"n_demos={config.n_demos} but the demonstrations hold {demos.n_episodes} episodes")
-    return demos.select(list(range(config.n_demos)))
+        split = {"demos": f"shipped {entry['name']}", **entry["split"]}
+    if train.n_episodes < config.n_demos:
+        raise UserError(f"n_demos={config.n_demos} but the demonstrations hold {train.n_episodes} episodes")
+    split["train"] = split["train"][: config.n_demos]
+    return train.select(list(range(config.n_demos))), heldout, split
 
 
 def _pairs(d) -> dict[str, np.ndarray]:
@@ -146,13 +162,15 @@ class Pipeline:
         check_pipeline_config(config)
         self.config = config
         env = make_env(config.env_id)  # an unknown env fails here, before anything is written
-        self.demos = training_demos(config, data_dir)
+        self.demos, _, split = demo_split(config, data_dir)
         self.low, self.high = env.action_space.low, env.action_space.high
         self.scaler = PairScaler.from_data(self.demos.obs, self.low, self.high)
         self.expert_return = config.expert_return if config.expert_return is not None else float(self.demos.returns.mean())
         if overwrite and not _resume and Path(run_dir).is_dir():
             shutil.rmtree(run_dir)  # a fresh run must not pick up an old run's phases
         self.run_dir = RunDir.open_existing(run_dir) if _resume else RunDir.create(run_dir, to_dict(config))
+        if not _resume:
+            write_json(self.run_dir.path / "split.json", split)
         self.counter = InteractionCounter()
         self.phase_interactions: dict[str, int] = {}
         self.phase_wall: dict[str, float] = {}
