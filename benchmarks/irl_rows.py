@@ -35,12 +35,9 @@ def run_one(out: Path, algo: str, env_id: str, seed: int, preset: str, steps: in
     if (run_dir / "config.json").exists():
         print(f"resuming {run_dir}", flush=True)
         return Pipeline.resume(run_dir).run()
-    fields = dict(algo=algo, env_id=env_id, seed=seed, total_steps=steps)
-    if generator_steps is not None:
-        fields["generator_steps"] = generator_steps
-    if virtual_steps is not None:
-        fields["virtual_steps"] = virtual_steps
-    return Pipeline(preset_config(preset, **fields), run_dir).run()
+    config = preset_config(preset, algo=algo, env_id=env_id, seed=seed, total_steps=steps)
+    overrides = {"generator_steps": generator_steps, "virtual_steps": virtual_steps}  # over the preset's values
+    return Pipeline(config.replace(**{k: v for k, v in overrides.items() if v is not None}), run_dir).run()
 
 
 def row_cells(summaries: list[dict], key: str, irl_phase: bool = False) -> tuple[str, str, str, str]:

@@ -1,16 +1,20 @@
 """The pipeline's plumbing on tiny budgets: phases, interaction accounting, outputs, resume, reward export, errors."""
 
 import csv
+import dataclasses
 import subprocess
 import sys
 
 import gymnasium as gym
+import jax
 import numpy as np
 import pytest
 
 from acganirl.adversarial.gan import GANConfig
 from acganirl.bc import BCConfig
 from acganirl.config import TrainConfig
+from acganirl.errors import UserError
+from acganirl.irl.reward import MaxEntReward
 from acganirl.pipeline import Pipeline, PipelineConfig, resume_pipeline, run_pipeline
 from acganirl.presets import preset_config
 from acganirl.reward_export import LearnedRewardWrapper, load_reward
@@ -162,5 +166,40 @@ def test_corrupt_reward_file_is_one_line_error(tmp_path):
 def test_tuned_preset_changes_halfcheetah_only_where_documented():
     cheetah, hopper = preset_config("tuned", env_id="HalfCheetah-v5"), preset_config("tuned", env_id="Hopper-v5")
     assert cheetah.generator.agent.td3 and cheetah.policy.agent.td3 and cheetah.generator_reward.reward_form == "airl"
+    assert cheetah.warm_start and cheetah.generator_steps == 35_000
+    assert (cheetah.maxent.objective, cheetah.maxent.output, cheetah.maxent.grad_penalty) == ("logistic", "linear", 10.0)
     assert not hopper.generator.agent.td3 and hopper.generator_reward.reward_form == "gail"
     assert preset_config("paper", env_id="HalfCheetah-v5").generator_reward.reward_form == "gail"
+
+
+def test_warm_start_copies_the_generators_actor_critic_and_pretrains_r_phi(tmp_path, monkeypatch):
+    from acganirl.rl.learner import Learner
+
+    seen = {}
+    original_run = Learner.run
+
+    def run(self):
+        if self.run_dir is not None and self.run_dir.path.name == "irl" and "irl" not in seen:
+            seen["irl"] = jax.device_get((self.state, self.reward_params))  # the update donates its input
+        return original_run(self)
+
+    monkeypatch.setattr(Learner, "run", run)
+    config = tiny("ac-gan-irl", warm_start=True)
+    config = config.replace(maxent=dataclasses.replace(config.maxent, warmup_steps=30, steps_per_update=10))
+    pipeline = Pipeline(config, tmp_path / "run")
+    pipeline.run()
+    state, reward_params = seen["irl"]
+    generator = pipeline.generator.state
+    for name in ("actor_params", "actor_target", "critic_params", "critic_target"):
+        for a, b in zip(jax.tree.leaves(getattr(state, name)), jax.tree.leaves(getattr(generator, name))):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    pairs = {"obs": pipeline.demos.obs, "actions": pipeline.demos.actions}
+    fresh = MaxEntReward(config.maxent, pairs, pipeline.scaler, config.seed).params  # r_phi before its warm-up
+    assert any(not np.allclose(a, b) for a, b in zip(jax.tree.leaves(reward_params), jax.tree.leaves(fresh)))
+
+
+def test_warm_start_needs_matching_actor_critics(tmp_path):
+    config = tiny("ac-gan-irl", warm_start=True)
+    config = config.replace(policy=config.policy.replace(agent=dataclasses.replace(config.policy.agent, td3=True)))
+    with pytest.raises(UserError, match="same actor-critic settings"):
+        run_pipeline(config, tmp_path / "run")

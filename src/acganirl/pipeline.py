@@ -102,7 +102,7 @@ class PipelineConfig:
     maxent: MaxEntConfig = field(default_factory=MaxEntConfig)
     """r_phi and its MaxEnt updates, including the virtual-to-real mix ratio."""
     warm_start: bool = False
-    """ac-gan-irl: start pi_k's actor from the generator's instead of from scratch."""
+    """ac-gan-irl: start pi_k as the generator's actor-critic instead of from scratch (:meth:`Pipeline._warm_start`)."""
     bc: BCConfig = field(default_factory=BCConfig)
     """bc: the regression."""
 
@@ -270,12 +270,31 @@ class Pipeline:
         fresh = not (self.run_dir.path / "irl" / RunDir.CHECKPOINT).exists()
         self.policy_learner = self._learner("irl", self._rl_config(c.policy, remaining), self.reward, stop)
         if fresh and c.warm_start and self.generator is not None:
-            actor = jax.tree.map(jax.numpy.copy, self.generator.state.actor_params)
-            self.policy_learner.state = self.policy_learner.state.replace(
-                actor_params=actor, actor_target=jax.tree.map(jax.numpy.copy, actor))
+            self._warm_start(self.policy_learner)
         result = self.policy_learner.run()
         self.phase_interactions["irl"] = self.counter.count - self.irl_start
         self.phase_wall["irl"] = result.wall_time_s
+
+    def _warm_start(self, learner: Learner) -> None:
+        """pi_k starts as the generator's actor-critic, and r_phi first trains against the generator's replay.
+
+        Actor, critic and their targets are copied (the optimisers start fresh). Copying the actor
+        alone was not enough: on HalfCheetah-v5 the fresh critic's first update call undid it
+        (835 -> -555). r_phi then takes ``maxent.warmup_steps`` steps on D_exp + D_vir against the
+        generator's buffer (samples of earlier policies, each with its stored density), so that pi_k's
+        first updates follow a reward that already tells the demonstrations from the generator's pairs.
+        """
+        generator = self.generator
+        if generator.config.agent != learner.config.agent:
+            raise UserError("warm_start needs the same actor-critic settings (generator.agent and policy.agent)")
+        copy = lambda tree: jax.tree.map(jax.numpy.copy, tree)  # noqa: E731
+        g = generator.state
+        learner.state = learner.state.replace(actor_params=copy(g.actor_params), actor_target=copy(g.actor_target),
+                                              critic_params=copy(g.critic_params), critic_target=copy(g.critic_target))
+        learner.normalizer.load_state_dict(generator.normalizer.state_dict())
+        for _ in range(-(-self.config.maxent.warmup_steps // self.config.maxent.steps_per_update)):
+            self.reward.update(generator)
+        learner.reward_params = self.reward.params
 
     def run_bc(self) -> None:
         c = self.config

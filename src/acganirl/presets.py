@@ -31,18 +31,31 @@ from acganirl.errors import UserError
 from acganirl.pipeline import PipelineConfig
 
 
-def halfcheetah(base: PipelineConfig) -> PipelineConfig:
-    """TD3 for both actor-critics and the zero-centred generator reward logit(D) on HalfCheetah-v5.
+def _td3(cfg):
+    return replace(cfg, agent=replace(cfg.agent, td3=True))
 
-    With DDPG the policies saturate their actions and stand still (return about -600); with TD3 and
-    the softplus reward the discriminator wins (accuracy 0.99 and 0.97) and its reward is flat.
-    With TD3 and ``airl`` (the logit, which the gradient penalty keeps sloped and HalfCheetah, which
-    never terminates, cannot exploit by ending episodes) the generator's actor reached 835 after
-    34,000 interactions (seed 0). The MaxEnt IRL phase does not learn HalfCheetah yet (BENCHMARKS.md).
+
+def halfcheetah(base: PipelineConfig) -> PipelineConfig:
+    """TD3, logit rewards for the generator and for r_phi, and pi_k warm-started from the generator.
+
+    Runs (seed 0, BENCHMARKS.md) that chose each setting:
+
+    * DDPG saturated its actions and stood still (return about -600); TD3 learns.
+    * The generator's softplus reward went flat (D's accuracy 0.99 and 0.97); with the logit
+      (``airl``), kept sloped by D's gradient penalty, the generator's actor reached 835 after
+      34,000 interactions. HalfCheetah never terminates, so a reward's sign cannot be exploited.
+    * r_phi by eq. 24's importance weights grew without bound on the demonstrations (mean 300
+      against 0.06 on pi_k's samples after 62,000 steps, effective sample size 2 to 11 of 256)
+      and pi_k stayed at -600. The discriminator (mixture-proposal) form failed another way:
+      log pi_k of the narrow Gaussian at expert actions did all the discrimination and r_phi
+      ranked pi_k's own pairs above the demonstrations. The ``logistic`` form with a gradient
+      penalty of 10 learned from scratch, slowly (651 after 98,000 steps, never steady).
+    * With ``warm_start`` (actor and critic copied, r_phi first trained 1,000 steps against the
+      generator's replay) pi_k went from the generator's 532 to 1,053 within 8,000 IRL-phase steps.
     """
-    td3 = lambda cfg: replace(cfg, agent=replace(cfg.agent, td3=True))  # noqa: E731
-    return replace(base, generator=td3(base.generator), policy=td3(base.policy),
-                   generator_reward=replace(base.generator_reward, reward_form="airl"))
+    return replace(base, generator=_td3(base.generator), policy=_td3(base.policy), generator_steps=35_000,
+                   warm_start=True, generator_reward=replace(base.generator_reward, reward_form="airl"),
+                   maxent=replace(base.maxent, objective="logistic", output="linear", grad_penalty=10.0))
 
 
 TUNED_BY_ENV: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {"HalfCheetah-v5": halfcheetah}

@@ -102,6 +102,8 @@ class MaxEntConfig:
     sigmoid(r - log q), eq. 24 under the mixture proposal (p_phi + q) / 2 (module docstring); logistic: the
     cross-entropy of sigmoid(r) with no density, so r learns log d_E(s, a) / d_pi(s, a) (the adversarial
     imitation reward; not an estimator of eq. 22)."""
+    warmup_steps: int = 1000
+    """With ``warm_start`` (ac-gan-irl): r_phi's steps against the generator's replay before pi_k's first step."""
     mix_ratio: float = 1.0
     """Virtual expert pairs per real one in each expert batch (0: real only)."""
     sample_window: int | None = None
