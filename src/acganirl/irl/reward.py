@@ -95,8 +95,9 @@ class MaxEntConfig:
     Without it, once the policy's samples and the demonstrations stop overlapping, r_phi can grow without
     bound on the expert pairs and sit at the softplus floor everywhere the policy goes (HalfCheetah-v5:
     expert reward mean 250, sample mean 0.08 after 46k steps); weight 10 bounds it (5.4 against 1.0) but
-    did not make HalfCheetah learn, and on InvertedPendulum-v5 it kept r_phi from separating expert and
-    sampled pairs at all (1.25 against 1.16 after 20k steps, returns near 50). Off by default."""
+    did not make HalfCheetah learn with eq. 24's weights, and on InvertedPendulum-v5 it kept r_phi from
+    separating expert and sampled pairs at all (1.25 against 1.16 after 20k steps, returns near 50). Off by
+    default; the tuned HalfCheetah-v5 preset pairs weight 10 with the ``logistic`` objective, as D's."""
     objective: Literal["importance", "discriminator", "logistic"] = "importance"
     """importance: eq. 24's softmax weights over sampled pairs; discriminator: the binary cross-entropy of
     sigmoid(r - log q), eq. 24 under the mixture proposal (p_phi + q) / 2 (module docstring); logistic: the
