@@ -46,7 +46,11 @@ def row_cells(summaries: list[dict], key: str, irl_phase: bool = False) -> tuple
     if not parts:
         return "-", "-", "-", "-"
     reached = [p["reached_expert"] for p in parts]
-    budget_of = lambda s: s["budget"] if key == "policy" else s["interactions"].get("generator", s["budget"])  # noqa: E731
+    def budget_of(s: dict) -> int:  # what an unreached run is entered at: the interactions it had
+        if key != "policy":
+            return s["interactions"].get("generator", s["budget"])
+        return s["interactions"]["irl"] if irl_phase else s["budget"]
+
     metric = "interactions_to_expert_irl_phase" if irl_phase else "interactions_to_expert"
     m1 = [p[metric] if p["reached_expert"] and p[metric] is not None else budget_of(s) for p, s in zip(parts, summaries)]
     finals = [p["final_return"] for p in parts]
