@@ -49,7 +49,8 @@ def halfcheetah(base: PipelineConfig) -> PipelineConfig:
       and pi_k stayed at -600. The discriminator (mixture-proposal) form failed another way:
       log pi_k of the narrow Gaussian at expert actions did all the discrimination and r_phi
       ranked pi_k's own pairs above the demonstrations. The ``logistic`` form with a gradient
-      penalty of 10 learned from scratch, slowly (651 after 98,000 steps, never steady).
+      penalty of 10 learned from scratch, slowly and unsteadily (above 793 first at 82,000 steps, 637 at
+      100,000).
     * With ``warm_start`` (actor and critic copied, r_phi first trained 1,000 steps against the
       generator's replay) pi_k went from the generator's 532 to 1,053 within 8,000 IRL-phase steps.
     """
