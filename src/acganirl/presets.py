@@ -45,7 +45,7 @@ def halfcheetah(base: PipelineConfig) -> PipelineConfig:
       (``airl``), kept sloped by D's gradient penalty, the generator's actor reached 835 after
       34,000 interactions. HalfCheetah never terminates, so a reward's sign cannot be exploited.
     * r_phi by eq. 24's importance weights grew without bound on the demonstrations (mean 300
-      against 0.06 on pi_k's samples after 62,000 steps, effective sample size 2 to 11 of 256)
+      against 0.06 on pi_k's samples after 62,000 steps, effective sample size 1.5 to 11 of 256)
       and pi_k stayed at -600. The discriminator (mixture-proposal) form failed another way:
       log pi_k of the narrow Gaussian at expert actions did all the discrimination and r_phi
       ranked pi_k's own pairs above the demonstrations. The ``logistic`` form with a gradient
