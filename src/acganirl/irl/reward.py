@@ -35,7 +35,8 @@ the same MaxEnt gradient under the mixture proposal (p_phi + q) / 2, whose weigh
 are bounded. Here log q of a sampled pair is the stored log-density of the policy
 that took it, and log q of a demonstration pair is the current pi_k's density of
 the expert action (the buffer's mixture of recent policies cannot be evaluated at
-pairs it did not produce; the current policy is its newest member).
+pairs it did not produce; the current policy is its newest member). ``logistic`` is the
+same cross-entropy without log q: the adversarial-imitation reward, not a MaxEnt estimator.
 """
 
 from __future__ import annotations
@@ -126,7 +127,7 @@ class RewardState:
 def maxent_loss(net: RewardNet, config: "MaxEntConfig", params, expert, samples, key):
     """The objective's loss + l2 * mean(r^2) + the gradient penalty, with the diagnostics of the step.
 
-    ``reward_loss`` is -(eq. 24 surrogate) for ``importance`` and the cross-entropy for ``discriminator``.
+    ``reward_loss`` is -(eq. 24 surrogate) for ``importance`` and the cross-entropy for the other two.
     """
     l2, grad_weight = config.l2, config.grad_penalty
     r_expert = net.apply(params, expert["obs"], expert["actions"])
