@@ -203,3 +203,4 @@ def test_warm_start_needs_matching_actor_critics(tmp_path):
     config = config.replace(policy=config.policy.replace(agent=dataclasses.replace(config.policy.agent, td3=True)))
     with pytest.raises(UserError, match="same actor-critic settings"):
         run_pipeline(config, tmp_path / "run")
+    assert not (tmp_path / "run").exists()  # refused before the generator spent anything

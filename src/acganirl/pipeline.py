@@ -118,6 +118,8 @@ def check_pipeline_config(config: PipelineConfig) -> None:
     if config.algo == "ac-gan-irl" and config.generator_steps >= config.total_steps:
         raise UserError(f"generator_steps={config.generator_steps} leaves nothing of total_steps={config.total_steps} "
                         "for the IRL phase")
+    if config.algo == "ac-gan-irl" and config.warm_start and config.generator.agent != config.policy.agent:
+        raise UserError("warm_start needs the same actor-critic settings (generator.agent and policy.agent)")
     if config.algo != "bc" and config.policy.noise != "gaussian":
         raise UserError("the MaxEnt phase needs action densities: policy.noise must be 'gaussian'")
 
@@ -280,13 +282,11 @@ class Pipeline:
 
         Actor, critic and their targets are copied (the optimisers start fresh). Copying the actor
         alone was not enough: on HalfCheetah-v5 the fresh critic's first update call undid it
-        (835 -> -555). r_phi then takes ``maxent.warmup_steps`` steps on D_exp + D_vir against the
+        (532 -> -555). r_phi then takes ``maxent.warmup_steps`` steps on D_exp + D_vir against the
         generator's buffer (samples of earlier policies, each with its stored density), so that pi_k's
         first updates follow a reward that already tells the demonstrations from the generator's pairs.
         """
         generator = self.generator
-        if generator.config.agent != learner.config.agent:
-            raise UserError("warm_start needs the same actor-critic settings (generator.agent and policy.agent)")
         copy = lambda tree: jax.tree.map(jax.numpy.copy, tree)  # noqa: E731
         g = generator.state
         learner.state = learner.state.replace(actor_params=copy(g.actor_params), actor_target=copy(g.actor_target),
