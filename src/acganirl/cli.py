@@ -344,9 +344,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if argv and argv[0] == "train":
             train(argv[1:])
+        elif argv and argv[0] == "forecast":
+            from acganirl.forecast.commands import main as forecast_main
+            forecast_main(argv[1:])
         else:
             tyro.extras.subcommand_cli_from_dict(COMMANDS, args=argv, prog="acganirl",
-                                                 description="commands: train (the IRL algorithms), " + ", ".join(COMMANDS))
+                                                 description="commands: train (the IRL algorithms), forecast (vehicle forecasting), "
+                                                             + ", ".join(COMMANDS))
     except UserError as exc:
         print(f"acganirl: error: {exc}", file=sys.stderr)
         return 2

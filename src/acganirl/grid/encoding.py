@@ -67,9 +67,9 @@ def snap_cells(mdp: GridMDP, coordinates) -> np.ndarray:
     return rows_cols[..., 0] * mdp.size + rows_cols[..., 1]
 
 
-def move_code(actions):
-    """[...] move indices -> [..., 4] float32 codes: +1 at the move, -1 elsewhere."""
-    return (2.0 * np.eye(N_MOVES, dtype=np.float32)[np.asarray(actions, np.int64)] - 1.0).astype(np.float32)
+def move_code(actions, n_actions: int = N_MOVES):
+    """[...] move indices -> [..., n_actions] float32 codes: +1 at the move, -1 elsewhere."""
+    return (2.0 * np.eye(n_actions, dtype=np.float32)[np.asarray(actions, np.int64)] - 1.0).astype(np.float32)
 
 
 def decode_moves(vectors) -> np.ndarray:
@@ -78,8 +78,8 @@ def decode_moves(vectors) -> np.ndarray:
 
 
 def canonical_move_code(vectors):
-    """[..., 4] reals -> the code of the move they decode to; jnp, so it also runs inside ``jit``."""
-    return 2.0 * jax.nn.one_hot(jnp.argmax(vectors, axis=-1), N_MOVES, dtype=jnp.float32) - 1.0
+    """[..., A] reals -> the code of the move they decode to; jnp, so it also runs inside ``jit``."""
+    return 2.0 * jax.nn.one_hot(jnp.argmax(vectors, axis=-1), vectors.shape[-1], dtype=jnp.float32) - 1.0
 
 
 @struct.dataclass

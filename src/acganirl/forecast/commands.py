@@ -1,0 +1,88 @@
+"""``acganirl forecast make-data | train | eval``: the vehicle forecasting experiment (paper Sec. IV.B, Fig. 5)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+from tyro.conf import Positional
+
+from acganirl.errors import UserError
+from acganirl.forecast.experiment import DEFAULT_SCENE_FILE, ForecastConfig
+
+
+def make_data(out: Path = DEFAULT_SCENE_FILE, seed: int = 0) -> None:
+    """Record the highway-env scenes (highway, merge, roundabout, intersection) into one compressed file.
+
+    Args:
+        out: the scene file to write (default: the embedded one, data/forecast/highway-env.npz).
+        seed: seeds every recording; the same seed gives the same file.
+    """
+    import time
+
+    import numpy as np
+
+    from acganirl.forecast.highway_scenes import make_highway_dataset
+    from acganirl.forecast.metrics import MANOEUVRES, manoeuvres
+    from acganirl.forecast.scenes import save_scene_splits
+
+    start = time.perf_counter()
+    splits = make_highway_dataset(seed)
+    save_scene_splits(out, splits)
+    for name, scenes in splits.items():
+        kinds = np.bincount(manoeuvres(scenes.future, scenes.past), minlength=len(MANOEUVRES))
+        mix = ", ".join(f"{m.replace('_', ' ')} {c}" for m, c in zip(MANOEUVRES, kinds))
+        print(f"{name}: {len(scenes)} scenes ({mix})")
+    print(f"wrote {out} ({Path(out).stat().st_size / 1e6:.1f} MB) in {time.perf_counter() - start:.0f} s")
+
+
+def train(config: Annotated[ForecastConfig, tyro.conf.arg(name="")], run_dir: Path = Path("runs/forecast"), resume: bool = False) -> None:
+    """Train the reward model (optionally with AC-GAN virtual plans) and the trajectory decoder.
+
+    Args:
+        run_dir: where the run writes.
+        resume: continue the run in ``run_dir`` from its last checkpoint (its own config is used).
+    """
+    from acganirl.forecast.experiment import forecast_config_from_dict, train_run
+    from acganirl.rundir import RunDir
+
+    if resume:
+        config = forecast_config_from_dict(RunDir.open_existing(run_dir).read_config())
+    summary = train_run(config, run_dir, resume=resume)
+    r = summary["reward_training"]
+    print(f"trained on {summary['scenes']['train']} scenes in {summary['wall_time_s']:.0f} s "
+          f"({r['scenes_per_s']:.0f} scenes/s, validation NLL {r['final_val_nll']:.3f}); "
+          f"{100 * summary['test_futures_inside_grid']:.1f}% of test futures end inside the grid; run directory "
+          f"{run_dir}")
+
+
+def evaluate(run_dirs: Positional[tuple[Path, ...]], out: Path = Path("runs/forecast-eval"), samples: int = 200,
+             seed: int = 0) -> None:
+    """Predict the test split with each run; write the results table (Markdown, CSV) and figure5.png.
+
+    Args:
+        run_dirs: trained runs of one source (for example with and without virtual plans).
+        out: folder for results.md, results.csv, eval.json and figure5.png.
+        samples: plans sampled per scene before clustering.
+        seed: seeds the plan sampling.
+    """
+    from acganirl.forecast.evaluate import evaluate_runs
+
+    rows = evaluate_runs(list(run_dirs), out, samples, seed)
+    for row in rows:
+        if row["method"] and row["subset"] == "all":
+            print(f"{row['method']:>24}: minADE_5 {row['minADE_5']:.2f}  minFDE_5 {row['minFDE_5']:.2f}  "
+                  f"minADE_1 {row['minADE_1']:.2f}  miss_5 {row['miss_rate_5']:.2f}")
+    print(f"wrote {out}/results.md, results.csv and figure5.png")
+
+
+COMMANDS = {"make-data": make_data, "train": train, "eval": evaluate}
+
+
+def main(argv: list[str]) -> None:
+    if not argv or argv[0] not in COMMANDS:
+        if argv and argv[0] not in ("-h", "--help"):
+            raise UserError(f"unknown forecast command {argv[0]!r}: use {', '.join(COMMANDS)}")
+    tyro.extras.subcommand_cli_from_dict(COMMANDS, args=argv, prog="acganirl forecast",
+                                         description="vehicle trajectory forecasting with a learned reward map")

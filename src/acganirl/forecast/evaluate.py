@@ -1,0 +1,138 @@
+"""``acganirl forecast eval``: the results table of trained runs beside the physics baselines, and Figure 5.
+
+All runs must share one test split (the same source and seed). Rows: constant velocity,
+CTRV, then each run (``model`` without virtual plans, ``model + virtual`` with them);
+columns: minADE_K, minFDE_K and miss rate (2 m) for K = 1, 5, 10, and the off-road rate
+of the K = 5 trajectories where the scenes have a raster; one table over all test scenes
+and one over the lane-change/turn subset (:func:`~.metrics.manoeuvres`). Prediction speed
+is timed with K = 5 alone, after compilation.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import numpy as np
+
+from acganirl.errors import UserError
+from acganirl.forecast.features import scene_inputs
+from acganirl.forecast.figure import plot_figure5
+from acganirl.forecast.metrics import (MANOEUVRES, constant_velocity_forecast, ctrv_forecast, forecast_metrics,
+                                       manoeuvres, offroad_rate)
+from acganirl.forecast.predict import predict
+from acganirl.rundir import write_json
+from acganirl.tables import markdown_table
+
+KS = (1, 5, 10)
+FIGURE_SCENES = 4
+
+
+def _metrics_row(predictions_by_k: dict, future, scenes, subset) -> dict:
+    row = {}
+    for k in KS:
+        row.update(forecast_metrics(predictions_by_k[k][subset], future[subset], k))
+    if scenes.raster is not None:
+        row["offroad_rate_5"] = offroad_rate(predictions_by_k[5][subset], scenes.raster[subset], scenes.raster_extent)
+    return row
+
+
+def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=print) -> list[dict]:
+    """Predict the test split with every run; write results.md, results.csv, figure5.png, eval.json to ``out``."""
+    from acganirl.forecast.experiment import load_run
+
+    if not run_dirs:
+        raise UserError("forecast eval needs at least one run directory")
+    loaded = [(Path(d), *load_run(d)) for d in run_dirs]
+    test = loaded[0][2]["test"]
+    for run_dir, _, splits, *_ in loaded[1:]:
+        other = splits["test"]
+        if len(other) != len(test) or not np.allclose(other.future, test.future):
+            raise UserError(f"{run_dir} was trained on another test split than {loaded[0][0]}: compare runs of one source")
+    future = test.future.astype(np.float64)
+    kinds = manoeuvres(test.future, test.past)
+    subsets = {"all": np.ones(len(test), bool), "lane change / turn": kinds > 0}
+    methods = {"constant velocity": {k: constant_velocity_forecast(test.past, test.dt, test.n_future) for k in KS},
+               "CTRV": {k: ctrv_forecast(test.past, test.dt, test.n_future) for k in KS}}
+    speeds, figure = {}, None
+    for run_dir, config, splits, grid, reward_params, decoder_params in loaded:
+        name = "model + virtual" if config.virtual else "model"
+        if name in methods:
+            name = f"{name} ({run_dir.name})"
+        inputs = scene_inputs(test, grid)
+        predictions, goals, _, goal_maps = predict(test, inputs, config.reward, reward_params, config.decoder,
+                                                   decoder_params, grid, config.reward.horizon, n_samples, KS, seed)
+        methods[name] = predictions
+        speeds[name] = _prediction_speed(test, inputs, config, reward_params, decoder_params, grid, n_samples)
+        log(f"{name}: {speeds[name]:.0f} test scenes/s with K = 5 ({n_samples} sampled plans each)")
+        if figure is None:
+            figure = (grid, goal_maps, predictions[5], name)
+    rows = []
+    for subset_name, subset in subsets.items():
+        if not subset.any():
+            log(f"no test scene in the subset {subset_name!r}: its table is left out")
+            continue
+        for method, predictions in methods.items():
+            rows.append({"subset": subset_name, "method": method, "scenes": int(subset.sum()),
+                         **_metrics_row(predictions, future, test, subset)})
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_tables(out, rows, test, kinds, speeds, loaded)
+    grid, goal_maps, predictions5, name = figure
+    index = figure_scenes(test, kinds)
+    titles = [f"{test.scenario_names[test.scenario[i]]}, {MANOEUVRES[kinds[i]].replace('_', ' ')}" for i in index]
+    plot_figure5(out / "figure5.png", test, index, grid, goal_maps, predictions5, titles)
+    return rows
+
+
+def figure_scenes(test, kinds, n: int = FIGURE_SCENES) -> list[int]:
+    """One test scene per scenario, up to ``n``: the first whose target moves at least 15 m with a lane change
+    or turn, else the first that moves 15 m, else the first."""
+    chosen = []
+    moves = np.linalg.norm(test.future[:, -1], axis=-1) >= 15.0
+    for s in range(len(test.scenario_names)):
+        candidates = np.flatnonzero(test.scenario == s)
+        if len(candidates) == 0:
+            continue
+        ranked = [candidates[(kinds[candidates] > 0) & moves[candidates]], candidates[moves[candidates]], candidates]
+        chosen.append(int(next(r for r in ranked if len(r))[0]))
+    extra = [i for i in np.flatnonzero(kinds > 0) if i not in chosen]
+    return (chosen + extra)[:n] or [0]
+
+
+def _prediction_speed(test, inputs, config, reward_params, decoder_params, grid, n_samples: int) -> float:
+    count = min(len(test), 256)
+    part = test.subset(np.arange(count))
+    args = (part, inputs[:count], config.reward, reward_params, config.decoder, decoder_params, grid,
+            config.reward.horizon, n_samples, (5,))
+    predict(*args)  # compile
+    start = time.perf_counter()
+    predict(*args)
+    return count / (time.perf_counter() - start)
+
+
+def _write_tables(out: Path, rows: list[dict], test, kinds, speeds: dict, loaded) -> None:
+    fields = list(dict.fromkeys(k for row in rows for k in row))
+    with open(out / "results.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    metric_fields = [f for f in fields if f not in ("subset", "method", "scenes")]
+    lines = [f"# Forecasting results: {test.source}, test split ({len(test)} scenes, {test.dt:g} s steps, "
+             f"{test.n_past * test.dt:g} s past, {test.n_future * test.dt:g} s future)", ""]
+    for subset in dict.fromkeys(r["subset"] for r in rows):
+        chosen = [r for r in rows if r["subset"] == subset]
+        lines += [f"## {subset} ({chosen[0]['scenes']} scenes)", "",
+                  markdown_table([[r["method"], *(f"{r[m]:.3f}" for m in metric_fields if m in r)] for r in chosen],
+                                 ["method", *metric_fields]), ""]
+    mix = [[name, *(int(((test.scenario == s) & (kinds == m)).sum()) for m in range(len(MANOEUVRES))),
+            int((test.scenario == s).sum())] for s, name in enumerate(test.scenario_names)]
+    lines += ["## manoeuvre mix of the test split", "",
+              markdown_table(mix, ["scenario", *MANOEUVRES, "scenes"]), "",
+              "## prediction speed (K = 5, after compilation)", "",
+              markdown_table([[k, f"{v:.0f}"] for k, v in speeds.items()], ["method", "scenes/s"]), "",
+              "Runs: " + ", ".join(str(run_dir) for run_dir, *_ in loaded), ""]
+    (out / "results.md").write_text("\n".join(lines))
+    write_json(out / "eval.json", {"rows": rows, "prediction_scenes_per_s": speeds,
+                                   "runs": [str(d) for d, *_ in loaded]})

@@ -1,0 +1,172 @@
+"""The reward model: a small CNN scene encoder, a path and a goal reward per cell, trained through the planner.
+
+:class:`SceneReward` maps a scene's [G, G, C] inputs (:mod:`.features`) to two [G, G]
+maps: ``path`` (paid by each move out of a cell) and ``goal`` (paid by ending there;
+:mod:`.planning`). ReLU convolutions (``kernel`` x ``kernel``, written as Dense layers
+on the patches around each cell, as :class:`acganirl.grid.reward_models.ConvReward`)
+give per-cell features; a 1 x 1 head gives the two rewards. No pretrained backbone.
+
+Training (deep MaxEnt IRL): minimise the negative log-likelihood of the expert plans
+under the soft-optimal planner of the predicted maps (:func:`~.planning.plan_log_likelihood`),
+whose gradient in the maps is the visitation difference. A scene may hold several plans
+(``cells`` [N, P, T + 1]) with weights [N, P]: the real plan, and optionally the AC
+generator's virtual plan in the same scene (:mod:`.virtual`), weighted ``virtual_weight``.
+The scene's encoder and planner then run once for all its plans, so virtual plans cost
+almost nothing per step. The loss is sum(weights * NLL) / sum(weights) over a batch.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from acganirl.errors import NonFiniteLoss
+from acganirl.forecast.planning import plan_log_likelihood
+from acganirl.grid.reward_models import patches
+from acganirl.rundir import CsvLog
+
+HISTORY_FIELDS = ("step", "epoch", "train_nll", "val_nll", "scenes_per_s")
+
+
+class SceneReward(nn.Module):
+    """[G, G, C] scene inputs -> (path [G, G], goal [G, G])."""
+
+    widths: Sequence[int] = (32, 32, 32, 32)
+    kernel: int = 3
+
+    @nn.compact
+    def __call__(self, inputs):
+        x = inputs
+        for width in self.widths:
+            x = nn.relu(nn.Dense(width)(patches(x, self.kernel)))
+        out = nn.Dense(2)(x)
+        return out[..., 0], out[..., 1]
+
+
+@dataclass(frozen=True)
+class RewardTrainConfig:
+    """Reward training: 100 epochs at learning rate 1e-3 (the issue's defaults), loss logged every 100 steps."""
+
+    epochs: int = 100
+    learning_rate: float = 1e-3
+    batch_size: int = 64
+    """Scenes per step (64 ran 1.2x faster per scene than 32 on the 2-core CPU, 128 a further 1.2x)."""
+    horizon: int = 40
+    """T, the most moves a plan makes; expert paths longer than this are cut (README reports how many)."""
+    widths: tuple[int, ...] = (32, 32, 32, 32)
+    kernel: int = 3
+    virtual_weight: float = 1.0
+    """Weight of one virtual plan's log-likelihood relative to one real plan's."""
+    log_every: int = 100
+    seed: int = 0
+
+
+def make_loss(net: SceneReward, horizon: int):
+    """Weighted mean negative log-likelihood of a batch of plans."""
+
+    def scene_nll(params, inputs, cells, actions):
+        path, goal = net.apply(params, inputs)
+        return -plan_log_likelihood(path, goal, cells, actions, horizon)  # [P]
+
+    def loss(params, inputs, cells, actions, weights):
+        nll = jax.vmap(scene_nll, in_axes=(None, 0, 0, 0))(params, inputs, cells, actions)
+        return jnp.sum(weights * nll) / jnp.sum(weights)
+
+    return loss
+
+
+def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None, validation=None, log=print,
+                 run=None, checkpoint_every: int = 10):
+    """Fit :class:`SceneReward` to plans; returns (params, history rows).
+
+    ``inputs`` [N, G, G, C], ``cells``/``actions`` [N, P, T + 1] (P plans per scene, each as
+    :func:`~.grid.padded_expert_paths` makes them), ``weights`` [N, P] (default 1); ``validation`` =
+    (inputs, cells, actions) for the per-epoch validation NLL.
+    With a :class:`~acganirl.rundir.RunDir` ``run``, the history goes to ``training.csv`` and the state
+    (params, optimiser, epoch, shuffling generator) is checkpointed atomically every ``checkpoint_every``
+    epochs; a run with a checkpoint continues from it.
+    """
+    net = SceneReward(config.widths, config.kernel)
+    key = jax.random.PRNGKey(config.seed)
+    params = net.init(key, jnp.asarray(inputs[:1][0]))
+    optimiser = optax.adam(config.learning_rate)
+    opt_state = optimiser.init(params)
+    loss_fn = make_loss(net, config.horizon)
+    weights = np.ones(cells.shape[:2], np.float32) if weights is None else np.asarray(weights, np.float32)
+
+    @jax.jit
+    def update(params, opt_state, batch):
+        value, grads = jax.value_and_grad(loss_fn)(params, *batch)
+        updates, opt_state = optimiser.update(grads, opt_state)
+        return optax.apply_updates(params, updates), opt_state, value
+
+    evaluate = jax.jit(loss_fn)
+    rng = np.random.default_rng(config.seed)
+    history, step, first_epoch, done_before = [], 0, 0, 0
+    if run is not None and run.has_checkpoint():
+        state = run.load_checkpoint()
+        params, opt_state = state["params"], state["opt_state"]
+        rng.bit_generator.state = state["rng"]
+        history, step, first_epoch = state["history"], state["step"], state["epoch"]
+        done_before = step
+        log(f"resuming reward training at epoch {first_epoch} (step {step})")
+    csv = None if run is None else CsvLog(run.path / "training.csv", list(HISTORY_FIELDS))
+    if csv is not None:
+        csv.truncate(len(history))
+    start = time.perf_counter()
+    n = len(inputs)
+    batches = max(1, n // config.batch_size)
+
+    def speed() -> float:
+        return (step - done_before) * config.batch_size / max(time.perf_counter() - start, 1e-9)
+
+    def record(row: dict) -> None:
+        history.append(row)
+        if csv is not None:
+            csv.append(row)
+
+    for epoch in range(first_epoch, config.epochs):
+        order = rng.permutation(n)
+        for b in range(batches):
+            idx = order[b * config.batch_size:(b + 1) * config.batch_size]
+            params, opt_state, value = update(params, opt_state, (inputs[idx], cells[idx], actions[idx], weights[idx]))
+            step += 1
+            if step % config.log_every == 0:
+                value = float(value)
+                if not np.isfinite(value):
+                    raise NonFiniteLoss(f"reward training loss became {value} at step {step}")
+                record({"step": step, "epoch": epoch, "train_nll": value, "val_nll": "", "scenes_per_s": speed()})
+                log(f"step {step}  epoch {epoch + 1}/{config.epochs}  nll {value:.3f}  {speed():.0f} scenes/s")
+        if validation is not None:
+            val = _batched_mean(evaluate, params, *validation, batch=256)
+            record({"step": step, "epoch": epoch, "train_nll": "", "val_nll": val, "scenes_per_s": speed()})
+            log(f"epoch {epoch + 1}/{config.epochs}  validation nll {val:.3f}")
+        if run is not None and ((epoch + 1) % checkpoint_every == 0 or epoch + 1 == config.epochs):
+            run.save_checkpoint({"params": jax.device_get(params), "opt_state": jax.device_get(opt_state),
+                                 "rng": rng.bit_generator.state, "history": history, "step": step,
+                                 "epoch": epoch + 1})
+    return params, history
+
+
+def _batched_mean(evaluate, params, inputs, cells, actions, batch: int) -> float:
+    total, count = 0.0, 0
+    for i in range(0, len(inputs), batch):
+        w = np.ones(cells[i:i + batch].shape[:2], np.float32)
+        total += float(evaluate(params, inputs[i:i + batch], cells[i:i + batch], actions[i:i + batch], w)) * w.sum()
+        count += w.sum()
+    return total / max(count, 1)
+
+
+def reward_maps(params, inputs, config: RewardTrainConfig, batch: int = 256):
+    """(path, goal) [N, G, G] of every scene."""
+    net = SceneReward(config.widths, config.kernel)
+    apply = jax.jit(jax.vmap(lambda x: net.apply(params, x)))
+    paths, goals = zip(*(apply(jnp.asarray(inputs[i:i + batch])) for i in range(0, len(inputs), batch)))
+    return np.concatenate(paths), np.concatenate(goals)

@@ -1,0 +1,128 @@
+"""The MaxEnt planning layer: soft value iteration with four moves and an end action, visitation, plan sampling.
+
+The scene's grid MDP (:mod:`acganirl.forecast.grid`): states are the G x G cells,
+actions the four moves and END; a move off the grid is not allowed (masked), END
+stops the plan in its cell. Two learned maps price a plan (P2T's path and goal
+rewards): each move out of cell s pays ``path[s]``, ending in s pays ``goal[s]``. A
+plan makes at most T moves (``horizon``) and must end by then.
+
+Soft value iteration (finite horizon, time-indexed), backwards from t = T::
+
+    V_T(s)        = goal(s)                                         (only END is left)
+    Q_t(s, move)  = path(s) + V_{t+1}(s'),   s' = the neighbour it reaches (-inf off the grid)
+    Q_t(s, END)   = goal(s)
+    V_t(s)        = log sum_a exp Q_t(s, a),      pi_t(a | s) = exp(Q_t(s, a) - V_t(s))
+
+The expert's plan (its grid path, then END; :func:`~acganirl.forecast.grid.padded_expert_paths`)
+has log-likelihood ``sum_t log pi_t(a_t | s_t)``. Its gradient in the maps is the
+visitation difference of MaxEnt IRL (Ziebart et al. 2008; deep: Wulfmeier et al.
+2015), which :func:`expected_visitation` computes forwards from the start cell:
+
+    d/d path(s) = (moves the expert makes out of s) - E_pi[moves out of s],
+    d/d goal(s) = [expert ends in s] - E_pi[ends in s],
+
+so training on the negative log-likelihood *is* the visitation loss, its gradient
+obtained by differentiating through the value iteration (a test checks the identity).
+Arrays are action-major, [A, G, G], as in :mod:`acganirl.grid.mdp`.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+
+from acganirl.forecast.grid import END, N_ACTIONS
+
+NEG_INF = -1e9
+"""Stands in for -inf in masked Q-values (keeps gradients and logsumexp finite)."""
+
+
+def neighbour_values(v):
+    """[G, G] -> [4, G, G]: the value of the cell each move reaches; :data:`NEG_INF` where it leaves the grid."""
+    pad_row = jnp.full((1, v.shape[1]), NEG_INF, v.dtype)
+    pad_col = jnp.full((v.shape[0], 1), NEG_INF, v.dtype)
+    ahead = jnp.concatenate([v[1:], pad_row], axis=0)  # from row i, the value of row i + 1
+    back = jnp.concatenate([pad_row, v[:-1]], axis=0)
+    left = jnp.concatenate([v[:, 1:], pad_col], axis=1)
+    right = jnp.concatenate([pad_col, v[:, :-1]], axis=1)
+    return jnp.stack([ahead, back, left, right])
+
+
+def move_inflow(flow):
+    """[4, G, G] mass leaving each cell by each move -> [G, G] mass arriving (moves off the grid carry none)."""
+    zero_row = jnp.zeros((1, flow.shape[2]), flow.dtype)
+    zero_col = jnp.zeros((flow.shape[1], 1), flow.dtype)
+    ahead = jnp.concatenate([zero_row, flow[0, :-1]], axis=0)  # row i + 1 receives row i's "ahead" mass
+    back = jnp.concatenate([flow[1, 1:], zero_row], axis=0)
+    left = jnp.concatenate([zero_col, flow[2, :, :-1]], axis=1)
+    right = jnp.concatenate([flow[3, :, 1:], zero_col], axis=1)
+    return ahead + back + left + right
+
+
+@partial(jax.jit, static_argnames=("horizon",))
+def soft_q_values(path, goal, horizon: int):
+    """Q_t(s, a) [T + 1, 5, G, G] and V_t(s) [T + 1, G, G], t = 0 .. T, for maps path, goal [G, G]."""
+
+    def backup(v_next, _):
+        q_moves = path[None] + neighbour_values(v_next)
+        q = jnp.concatenate([q_moves, goal[None]], axis=0)
+        return jax.nn.logsumexp(q, axis=0), q
+
+    last_q = jnp.concatenate([jnp.full((4, *goal.shape), NEG_INF, goal.dtype), goal[None]], axis=0)
+    v0, q = jax.lax.scan(backup, goal, None, length=horizon, reverse=True)
+    del v0
+    q = jnp.concatenate([q, last_q[None]], axis=0)
+    return q, jax.nn.logsumexp(q, axis=1)
+
+
+def plan_log_likelihood(path, goal, cells, actions, horizon: int):
+    """log p of expert plans under the maps: cells, actions [..., T + 1] (moves, END, then -1 padding;
+    :func:`~acganirl.forecast.grid.padded_expert_paths`) -> [...]. The planner runs once for all of them."""
+    q, v = soft_q_values(path, goal, horizon)
+    size = goal.shape[0]
+    rows, cols = cells // size, cells % size
+    t = jnp.arange(horizon + 1)
+    taken = jnp.clip(actions, 0, N_ACTIONS - 1)
+    log_pi = q[t, taken, rows, cols] - v[t, rows, cols]
+    return jnp.sum(jnp.where(actions >= 0, log_pi, 0.0), axis=-1)
+
+
+@partial(jax.jit, static_argnames=("horizon",))
+def expected_visitation(path, goal, start_cell, horizon: int):
+    """E_pi[moves out of s] [G, G] and E_pi[ends in s] [G, G] of plans from ``start_cell`` (module docstring)."""
+    q, v = soft_q_values(path, goal, horizon)
+    policy = jnp.exp(q - v[:, None])  # [T + 1, 5, G, G]
+    d0 = jnp.zeros_like(goal).reshape(-1).at[start_cell].set(1.0).reshape(goal.shape)
+
+    def forward(d, pi):
+        flow = d[None] * pi[:4]
+        return move_inflow(flow), (flow.sum(0), d * pi[END])
+
+    _, (moves, ends) = jax.lax.scan(forward, d0, policy)
+    return moves.sum(0), ends.sum(0)
+
+
+@partial(jax.jit, static_argnames=("horizon", "n_samples"))
+def sample_plans(key, path, goal, start_cell, horizon: int, n_samples: int):
+    """``n_samples`` plans from pi: cells [n, T + 1] (each plan's end cell repeated after it ends), end step [n]."""
+    q, v = soft_q_values(path, goal, horizon)
+    size = goal.shape[0]
+    log_policy = (q - v[:, None]).reshape(horizon + 1, N_ACTIONS, -1)  # [T + 1, 5, S]
+    steps = jnp.array([size, -size, 1, -1, 0], jnp.int32)
+
+    def step(carry, inputs):
+        cell, done, length = carry
+        t, k = inputs
+        logits = log_policy[t][:, cell].T  # [n, 5]
+        action = jax.random.categorical(k, logits, axis=-1)
+        ends = done | (action == END)
+        nxt = jnp.where(ends, cell, cell + steps[action]).astype(jnp.int32)
+        return (nxt, ends, length + (~ends).astype(jnp.int32)), nxt
+
+    start = jnp.full(n_samples, start_cell, jnp.int32)
+    keys = jax.random.split(key, horizon + 1)
+    (_, _, lengths), cells = jax.lax.scan(step, (start, jnp.zeros(n_samples, bool), jnp.zeros(n_samples, jnp.int32)),
+                                          (jnp.arange(horizon + 1), keys))
+    return jnp.concatenate([start[:, None], cells.T[:, :-1]], axis=1), lengths

@@ -1,0 +1,267 @@
+"""Vehicle forecasting: frames, grid paths, the planner, metrics, files, and the commands end to end."""
+
+from __future__ import annotations
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from acganirl.cli import main
+from acganirl.errors import UserError
+from acganirl.forecast.decoder import plan_polyline
+from acganirl.forecast.experiment import DEFAULT_SCENE_FILE, DEFAULT_EXTENTS
+from acganirl.forecast.grid import END, GridSpec, expert_path, padded_expert_paths, path_actions
+from acganirl.forecast.metrics import (constant_velocity_forecast, ctrv_forecast, forecast_metrics, manoeuvres,
+                                       offroad_rate)
+from acganirl.forecast.model import RewardTrainConfig, train_reward
+from acganirl.forecast.planning import expected_visitation, plan_log_likelihood, sample_plans, soft_q_values
+from acganirl.forecast.predict import kmeans
+from acganirl.forecast.scenes import (heading_from_past, load_scene_splits, save_scene_splits, to_target_frame,
+                                      to_world_frame)
+from acganirl.forecast.virtual import SceneGridEnv, remove_loops
+from acganirl.rundir import RunDir
+
+GRID = GridSpec((-10.0, 40.0, -25.0, 25.0), 10)  # 5 m cells; the target sits in row 2, column 5
+
+
+def test_frame_transforms_are_exact_inverses():
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-2000, 2000, size=(50, 2))
+    for origin, heading in [((1234.5, -876.25), 0.3), ((0.0, 0.0), -2.9), ((-50.0, 7.0), np.pi / 2)]:
+        local = to_target_frame(points, origin, heading)
+        np.testing.assert_allclose(to_world_frame(local, origin, heading), points, atol=1e-9)
+    # heading pi/2 (moving along +y): a point 3 m further along +y is 3 m ahead, one at +x is on the right
+    np.testing.assert_allclose(to_target_frame([[-50.0, 10.0], [-49.0, 7.0]], (-50.0, 7.0), np.pi / 2),
+                               [[3.0, 0.0], [0.0, -1.0]], atol=1e-12)
+
+
+def test_heading_reads_the_past_only():
+    past = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]])
+    assert heading_from_past(past) == pytest.approx(np.pi / 4)
+    assert heading_from_past(np.zeros((3, 2)), fallback=0.7) == 0.7  # standing still: the recorded heading
+
+
+def test_expert_path_follows_the_trajectory():
+    future = np.array([[4.0, 0.5], [9.0, 3.0], [17.0, 8.0], [26.0, 14.0], [33.0, 21.0]])
+    path = expert_path(GRID, future)
+    assert path[0] == GRID.start_cell
+    moves = path_actions(GRID, path)  # raises unless every step is one cell ahead, back, left or right
+    assert len(moves) == len(path) - 1
+    rows, cols, inside = GRID.cell_rc(future)
+    assert inside.all()
+    assert path[-1] == rows[-1] * GRID.size + cols[-1]
+    assert set((rows * GRID.size + cols).tolist()) <= set(path.tolist())  # every position's cell is on the path
+    # it leaves the grid ahead after 40 m: the path ends at the last position inside (30 m: row 8)
+    cut = expert_path(GRID, np.array([[10.0, 0.0], [30.0, 0.0], [55.0, 0.0], [35.0, 0.0]]))
+    assert np.divmod(cut, GRID.size)[0].tolist() == [2, 3, 4, 5, 6, 7, 8]
+
+
+def test_padded_paths_end_with_end_and_pad():
+    cells, actions, lengths = padded_expert_paths(GRID, np.array([[[6.0, 0.0], [11.0, 0.0]]]), horizon=6)
+    assert lengths.tolist() == [2]
+    assert actions[0].tolist() == [0, 0, END, -1, -1, -1, -1]
+    assert cells[0, :3].tolist() == [GRID.start_cell, GRID.start_cell + 10, GRID.start_cell + 20]
+    assert (cells[0, 3:] == cells[0, 2]).all()
+
+
+def test_soft_values_by_hand_on_two_by_two():
+    path = jnp.array([[-1.0, -2.0], [-0.5, 0.0]])
+    goal = jnp.array([[0.0, 1.0], [2.0, -1.0]])
+    q, v = soft_q_values(path, goal, horizon=1)
+    # t = 1: only END; t = 0 from cell (0, 0): END, ahead to (1, 0), left to (0, 1); back and right leave the grid
+    assert float(v[1, 0, 1]) == pytest.approx(1.0)
+    expected = np.log(np.exp(0.0) + np.exp(-1.0 + 2.0) + np.exp(-1.0 + 1.0))
+    assert float(v[0, 0, 0]) == pytest.approx(expected, rel=1e-6)
+    assert float(q[0, 1, 0, 0]) < -1e8 and float(q[0, 3, 0, 0]) < -1e8
+
+
+def test_loss_gradient_is_the_visitation_difference():
+    jax.config.update("jax_enable_x64", True)
+    try:
+        key = jax.random.PRNGKey(0)
+        path = jax.random.normal(key, (10, 10), jnp.float64) * 0.5 - 0.3
+        goal = jax.random.normal(jax.random.PRNGKey(1), (10, 10), jnp.float64)
+        future = np.array([[4.0, 0.5], [9.0, 3.0], [17.0, 8.0], [26.0, 14.0]])
+        cells, actions, lengths = padded_expert_paths(GRID, future[None], horizon=12)
+        grads = jax.grad(lambda p, g: plan_log_likelihood(p, g, jnp.asarray(cells[0]), jnp.asarray(actions[0]), 12),
+                         argnums=(0, 1))(path, goal)
+        moves, ends = expected_visitation(path, goal, GRID.start_cell, 12)
+        expert_moves = np.bincount(cells[0, : lengths[0]], minlength=100).reshape(10, 10)
+        expert_end = np.zeros(100)
+        expert_end[cells[0, lengths[0]]] = 1.0
+        np.testing.assert_allclose(grads[0], expert_moves - np.asarray(moves), atol=1e-10)
+        np.testing.assert_allclose(grads[1], expert_end.reshape(10, 10) - np.asarray(ends), atol=1e-10)
+        assert float(ends.sum()) == pytest.approx(1.0, abs=1e-10)
+    finally:
+        jax.config.update("jax_enable_x64", False)
+
+
+def test_sampled_plans_match_the_expected_end_distribution():
+    path = jnp.full((10, 10), -0.4)
+    goal = jax.random.normal(jax.random.PRNGKey(2), (10, 10))
+    cells, lengths = sample_plans(jax.random.PRNGKey(3), path, goal, GRID.start_cell, 12, 20_000)
+    cells, lengths = np.asarray(cells), np.asarray(lengths)
+    steps = np.diff(np.stack(np.divmod(cells, 10), -1), axis=1)
+    assert (np.abs(steps).sum(-1) <= 1).all()  # one move at a time, then standing at the end cell
+    ends = np.bincount(cells[np.arange(len(cells)), lengths], minlength=100) / len(cells)
+    _, expected = expected_visitation(path, goal, GRID.start_cell, 12)
+    assert np.abs(ends - np.asarray(expected).ravel()).max() < 0.015
+
+
+def test_metrics_by_hand():
+    future = np.array([[[1.0, 0.0], [2.0, 0.0]]])
+    predictions = np.array([[[[1.0, 3.0], [2.0, 4.0]], [[1.0, 1.0], [2.0, 1.0]]]])  # errors (3, 4) and (1, 1)
+    m = forecast_metrics(predictions, future, 2)
+    assert m == {"minADE_2": 1.0, "minFDE_2": 1.0, "miss_rate_2": 0.0}
+    m1 = forecast_metrics(predictions, future, 1)
+    assert m1 == {"minADE_1": 3.5, "minFDE_1": 4.0, "miss_rate_1": 1.0}
+    raster = np.zeros((1, 1, 4, 4), np.uint8)
+    raster[0, 0, :, :2] = 1  # drivable where y < 0 over extent y in [-2, 2]
+    on_road = np.array([[[[0.5, -1.0], [1.0, -1.5]], [[0.5, -1.0], [1.0, 1.0]], [[9.0, 9.0], [9.0, 9.0]]]])
+    assert offroad_rate(on_road, raster, (0.0, 2.0, -2.0, 2.0)) == pytest.approx(1 / 3)  # far points: not judged
+
+
+def test_physics_baselines_are_exact_on_their_own_motion():
+    line = np.array([[[-4.0, 0.0], [-2.0, 0.0], [0.0, 0.0]]])
+    np.testing.assert_allclose(constant_velocity_forecast(line, 0.5, 3)[0, 0], [[2, 0], [4, 0], [6, 0]])
+    angles = np.array([-0.2, -0.1, 0.0])
+    arc = np.stack([10 * np.sin(angles), 10 * (1 - np.cos(angles))], -1)[None]  # a left-turning circle of 10 m
+    future = np.stack([10 * np.sin(0.1 * np.arange(1, 4)), 10 * (1 - np.cos(0.1 * np.arange(1, 4)))], -1)
+    np.testing.assert_allclose(ctrv_forecast(arc, 0.5, 3)[0, 0], future, atol=1e-9)
+
+
+def test_manoeuvre_labels():
+    past = np.array([[[-2.0, 0.0], [-1.0, 0.0], [0.0, 0.0]]] * 3)
+    straight = np.stack([np.arange(1.0, 7.0), np.zeros(6)], -1)
+    lane_change = np.stack([np.arange(1.0, 7.0), np.minimum(np.arange(6.0), 3.5)], -1)
+    turn = np.stack([np.ones(6), np.arange(1.0, 7.0)], -1)
+    assert manoeuvres(np.stack([straight, lane_change, turn]), past).tolist() == [0, 1, 2]
+
+
+def test_kmeans_finds_separated_groups():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(0.0, 0.1, (60, 4)), rng.normal(5.0, 0.1, (40, 4))
+    means, sizes = kmeans(jnp.asarray(np.concatenate([a, b])), 2)
+    assert np.asarray(sizes).tolist() == [60, 40]  # ordered by size
+    np.testing.assert_allclose(np.asarray(means), [a.mean(0), b.mean(0)], atol=1e-5)
+
+
+def test_plan_polyline_spacing():
+    centres = jnp.asarray(GRID.centres().reshape(-1, 2))
+    start = GRID.start_cell
+    cells = jnp.array([start, start + 10, start + 20, start + 20, start + 20])
+    line = np.asarray(plan_polyline(centres, cells, 2, n_points=5))
+    np.testing.assert_allclose(line[0], [0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(line[-1], np.asarray(centres[start + 20]), atol=1e-5)
+    corners = np.array([[0.0, 0.0], centres[start + 10], centres[start + 20]])
+    first, second = np.linalg.norm(np.diff(corners, axis=0), axis=-1)
+    for i, point in enumerate(line):  # evenly spaced by arc length along (0, 0) -> centre -> centre
+        s = (first + second) * i / 4
+        expected = corners[0] + (corners[1] - corners[0]) * s / first if s <= first else \
+            corners[1] + (corners[2] - corners[1]) * (s - first) / second
+        np.testing.assert_allclose(point, expected, atol=1e-5)
+
+
+def test_scene_grid_env_and_loop_removal():
+    inputs = np.zeros((2, 3, 3, 2), np.float32)
+    env = SceneGridEnv(inputs, start_cell=4, horizon=5)
+    env.reset(options={"scene": 1})
+    _, _, terminated, _, info = env.step(np.array([1, 0, 0, 0, 0.0]))  # ahead: row 1 -> row 2
+    assert info["cell"] == 7 and not terminated
+    _, _, terminated, _, info = env.step(np.array([1, 0, 0, 0, 0.0]))  # ahead again would leave: counts as END
+    assert terminated and info["action"] == END and info["cell"] == 7
+    cells, moves = remove_loops([4, 7, 8, 5, 4, 3], [0, 2, 1, 3, 3])
+    assert cells == [4, 3] and moves == [3]
+
+
+@pytest.fixture(scope="module")
+def tiny_scene_file(tmp_path_factory):
+    splits = load_scene_splits(DEFAULT_SCENE_FILE)
+    rng = np.random.default_rng(0)
+    small = {name: s.subset(np.sort(rng.choice(len(s), size=48, replace=False))) for name, s in splits.items()}
+    test = splits["test"]
+    turning = np.flatnonzero(manoeuvres(test.future, test.past) > 0)[:8]  # the subset table needs some
+    small["test"] = test.subset(np.union1d(turning, rng.choice(len(test), size=40, replace=False)))
+    path = tmp_path_factory.mktemp("scenes") / "tiny.npz"
+    save_scene_splits(path, small)
+    return path
+
+
+def test_embedded_scene_file_holds_every_scenario_and_manoeuvre():
+    splits = load_scene_splits(DEFAULT_SCENE_FILE)
+    assert sum(len(s) for s in splits.values()) >= 5000
+    for scenes in splits.values():
+        assert set(scenes.scenario_names) == {"highway", "merge", "roundabout", "intersection"}
+        assert set(np.unique(scenes.scenario)) == {0, 1, 2, 3}
+        assert scenes.raster is not None and scenes.raster.shape[1:] == (2, 50, 50)
+    kinds = np.bincount(manoeuvres(splits["test"].future, splits["test"].past), minlength=3)
+    assert kinds[1] > 0 and kinds[2] > 0  # lane changes and turns, not only straight driving
+    grid = GridSpec(DEFAULT_EXTENTS["highway-env"], 25)
+    assert np.mean(grid.cell_rc(splits["test"].future[:, -1])[2]) >= 0.95
+
+
+def test_scene_file_errors_are_one_line(tmp_path, tiny_scene_file):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    for path, pattern in [(bad, "not a readable .npz"), (tmp_path / "missing.npz", "does not exist")]:
+        with pytest.raises(UserError, match=pattern) as err:
+            load_scene_splits(path)
+        assert "\n" not in str(err.value)
+    splits = load_scene_splits(tiny_scene_file)
+    broken = dict(splits)
+    future = splits["train"].future.copy()
+    future[3, 2, 0] = np.nan
+    from dataclasses import replace
+    broken["train"] = replace(splits["train"], future=future)
+    save_scene_splits(tmp_path / "nan.npz", broken)
+    with pytest.raises(UserError, match="future holds NaN"):
+        load_scene_splits(tmp_path / "nan.npz")
+
+
+def test_reward_training_resumes_where_it_stopped(tmp_path, tiny_scene_file):
+    from acganirl.forecast.features import scene_inputs
+
+    scenes = load_scene_splits(tiny_scene_file)["train"]
+    grid = GridSpec(DEFAULT_EXTENTS["highway-env"], 25)
+    inputs = scene_inputs(scenes, grid)
+    cells, actions, _ = padded_expert_paths(grid, scenes.future, 40)
+    config = RewardTrainConfig(epochs=2, batch_size=16, widths=(8, 8), log_every=1)
+    straight, _ = train_reward(inputs, cells[:, None], actions[:, None], config, log=lambda s: None)
+    run = RunDir.create(tmp_path / "run", {})
+    from dataclasses import replace
+    train_reward(inputs, cells[:, None], actions[:, None], replace(config, epochs=1), log=lambda s: None, run=run,
+                 checkpoint_every=1)
+    messages = []
+    resumed, history = train_reward(inputs, cells[:, None], actions[:, None], config, log=messages.append, run=run,
+                                    checkpoint_every=1)
+    assert messages[0].startswith("resuming reward training at epoch 1")
+    for a, b in zip(jax.tree_util.tree_leaves(straight), jax.tree_util.tree_leaves(resumed)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-6)
+    assert [row["step"] for row in history] == [1, 2, 3, 4, 5, 6]  # 3 steps per epoch, none repeated
+    assert len((run.path / "training.csv").read_text().strip().splitlines()) == 1 + 6
+
+
+def test_forecast_commands_end_to_end(tmp_path, tiny_scene_file, capsys):
+    run = tmp_path / "run"
+    common = ["--data.scenes", str(tiny_scene_file), "--reward.epochs", "2", "--reward.widths", "8", "8",
+              "--decoder.epochs", "2", "--reward.batch-size", "16"]
+    assert main(["forecast", "train", "--run-dir", str(run), *common]) == 0
+    virtual = tmp_path / "run-virtual"
+    assert main(["forecast", "train", "--run-dir", str(virtual), "--virtual", "--generator.train.total-steps", "600",
+                 "--generator.train.learning-starts", "200", "--generator.train.train-every", "100", *common]) == 0
+    summary = json.loads((virtual / "summary.json").read_text())
+    assert summary["generator"]["generator_interactions"] == 600 and summary["virtual"] is True
+    assert (virtual / "virtual_plans.npz").is_file() and (run / "training.csv").is_file()
+    out = tmp_path / "eval"
+    assert main(["forecast", "eval", str(run), str(virtual), "--out", str(out), "--samples", "20"]) == 0
+    table = (out / "results.md").read_text()
+    for row in ("constant velocity", "CTRV", "| model ", "model + virtual", "lane change / turn", "minADE_5"):
+        assert row in table
+    rows = json.loads((out / "eval.json").read_text())["rows"]
+    assert len(rows) == 8 and all(np.isfinite(r["minADE_5"]) for r in rows)
+    assert (out / "figure5.png").stat().st_size > 10_000
+    assert main(["forecast", "eval", str(tmp_path / "nothing"), "--out", str(out)]) == 2
+    assert "is not a run directory" in capsys.readouterr().err
