@@ -265,3 +265,18 @@ def test_forecast_commands_end_to_end(tmp_path, tiny_scene_file, capsys):
     assert (out / "figure5.png").stat().st_size > 10_000
     assert main(["forecast", "eval", str(tmp_path / "nothing"), "--out", str(out)]) == 2
     assert "is not a run directory" in capsys.readouterr().err
+
+
+def test_highway_recording_is_seeded_and_valid():
+    from acganirl.forecast.highway_scenes import SCENARIOS, Scenario, raster_pixel_centres, record_scenario
+
+    short = Scenario(SCENARIOS["merge"].env_id, episodes=1, stride=4, seconds=12.0)
+    first, again = record_scenario("merge", short, 0, seed=3), record_scenario("merge", short, 0, seed=3)
+    assert len(first) > 0
+    first.validate()
+    np.testing.assert_array_equal(first.future, again.future)
+    np.testing.assert_array_equal(first.raster, again.raster)
+    assert first.raster[:, 0].any() and first.raster.max() == 1  # some road around every target
+    distance = np.linalg.norm(raster_pixel_centres(), axis=-1)
+    row, col = np.unravel_index(distance.argmin(), distance.shape)
+    assert first.raster[:, 0, row, col].all()  # the pixel under the target is drivable

@@ -50,8 +50,8 @@ DEFAULT_EXTENTS = {
     "text": (-8.0, 17.0, -12.5, 12.5),
 }
 """Grid extents (x_min, x_max, y_min, y_max) per source (README, "Vehicle forecasting"). highway-env: 6 s at
-highway speed (about 21 m/s) reaches 135 m, roundabouts turn left by up to 55 m; 99.5% of the test futures end
-inside. nuScenes: P2T's 50 m x 50 m. Text: pedestrians, 1 m cells over 25 m."""
+highway speed (median 21 m/s) reaches up to 143 m ahead (99th percentile), intersection turns end up to 37 m to
+the side; 99.5% of the test futures end inside. nuScenes: P2T's 50 m x 50 m. Text: pedestrians, 1 m cells."""
 
 
 @dataclass(frozen=True)

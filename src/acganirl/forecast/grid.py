@@ -122,26 +122,29 @@ def path_actions(grid: GridSpec, path) -> np.ndarray:
     return match.argmax(-1).astype(np.int32)
 
 
-def padded_expert_paths(grid: GridSpec, futures, horizon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Expert paths of futures [N, F, 2] as fixed-size arrays for the planner.
-
-    Returns cells [N, horizon + 1] (the path, then its end cell repeated), actions [N, horizon + 1]
-    (the moves, then :data:`END` at the path's end, then -1 padding) and lengths [N] (moves made, at most
-    ``horizon``: a longer path is cut to its first ``horizon`` moves and ends there)."""
-    n = len(futures)
+def padded_plans(paths, moves, horizon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Plans (cell paths of n + 1 cells and their n moves, n <= horizon) as fixed-size arrays for the planner:
+    cells [N, horizon + 1] (the path, then its end cell repeated), actions [N, horizon + 1] (the moves, then
+    :data:`END` at the path's end, then -1 padding) and lengths [N] (moves made)."""
+    n = len(paths)
     cells = np.zeros((n, horizon + 1), np.int32)
     actions = np.full((n, horizon + 1), -1, np.int32)
     lengths = np.zeros(n, np.int32)
-    for k, future in enumerate(futures):
-        path = expert_path(grid, future)[: horizon + 1]
-        moves = path_actions(grid, path)
-        m = len(moves)
+    for k, (path, taken) in enumerate(zip(paths, moves)):
+        m = len(taken)
         cells[k, : m + 1] = path
         cells[k, m + 1:] = path[-1]
-        actions[k, :m] = moves
+        actions[k, :m] = taken
         actions[k, m] = END
         lengths[k] = m
     return cells, actions, lengths
+
+
+def padded_expert_paths(grid: GridSpec, futures, horizon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Expert paths of futures [N, F, 2] as :func:`padded_plans`; a path longer than ``horizon`` moves is cut
+    to its first ``horizon`` moves and ends there."""
+    paths = [expert_path(grid, future)[: horizon + 1] for future in futures]
+    return padded_plans(paths, [path_actions(grid, path) for path in paths], horizon)
 
 
 def futures_inside(grid: GridSpec, futures) -> float:

@@ -35,7 +35,7 @@ from acganirl.adversarial.discriminator import DiscriminatorConfig
 from acganirl.adversarial.generator_reward import DiscriminatorReward, GeneratorRewardConfig
 from acganirl.config import AgentConfig, TrainConfig
 from acganirl.envs import InteractionCounter
-from acganirl.forecast.grid import END, MOVES, N_ACTIONS
+from acganirl.forecast.grid import END, MOVES, N_ACTIONS, padded_plans
 from acganirl.grid.encoding import MovePairScaler, move_code
 from acganirl.rl.learner import Learner
 
@@ -153,11 +153,8 @@ def virtual_plans(inputs, cells, actions, start_cell: int, horizon: int, config:
     training = counter.count
     policy = learner.policy()
     env = counter.wrap(make_env())
-    n = len(inputs)
-    v_cells = np.zeros((n, horizon + 1), np.int32)
-    v_actions = np.full((n, horizon + 1), -1, np.int32)
-    v_lengths = np.zeros(n, np.int32)
-    for scene in range(n):
+    paths, moves = [], []
+    for scene in range(len(inputs)):
         obs, info = env.reset(options={"scene": scene})
         path, taken = [info["cell"]], []
         while True:
@@ -169,13 +166,9 @@ def virtual_plans(inputs, cells, actions, start_cell: int, horizon: int, config:
             if truncated:
                 break
         path, taken = remove_loops(path, taken)
-        m = len(taken)
-        v_cells[scene, : m + 1] = path
-        v_cells[scene, m + 1:] = path[-1]
-        v_actions[scene, :m] = taken
-        v_actions[scene, m] = END
-        v_lengths[scene] = m
+        paths.append(path)
+        moves.append(taken)
     info = {"generator_interactions": training, "virtual_interactions": counter.count - training,
             "generator_wall_time_s": result.wall_time_s,
             **{k: float(v) for k, v in learner.last_losses.items()}}
-    return (v_cells, v_actions, v_lengths), info
+    return padded_plans(paths, moves, horizon), info
