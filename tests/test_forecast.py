@@ -300,3 +300,27 @@ def test_sources_without_splits_are_split_without_sharing_recordings(tmp_path):
     assert sum(sizes) == 6 * 10 and sizes == [42, 9, 9]
     with pytest.raises(UserError, match="give one data source"):
         load_splits(DataConfig(text="x", nuscenes="y"), 0)
+
+
+def test_reward_training_stops_without_progress_and_keeps_the_best_epoch(tiny_scene_file):
+    from acganirl.forecast.features import scene_inputs
+
+    splits = load_scene_splits(tiny_scene_file)
+    grid = GridSpec(DEFAULT_EXTENTS["highway-env"], 25)
+    inputs, val_inputs = scene_inputs(splits["train"], grid), scene_inputs(splits["val"], grid)
+    cells, actions, _ = padded_expert_paths(grid, splits["train"].future, 40)
+    val_cells, val_actions, _ = padded_expert_paths(grid, splits["val"].future, 40)
+    validation = (val_inputs, val_cells[:, None], val_actions[:, None])
+    frozen = RewardTrainConfig(epochs=50, batch_size=16, widths=(8, 8), learning_rate=0.0, patience=3)
+    _, history = train_reward(inputs, cells[:, None], actions[:, None], frozen, validation=validation,
+                              log=lambda s: None)
+    val_rows = [h for h in history if h["val_nll"] != ""]
+    assert len(val_rows) == 4  # epoch 1 is the lowest; 3 more without a lower one, then it stops
+    learning = RewardTrainConfig(epochs=4, batch_size=16, widths=(8, 8), learning_rate=3e-3, patience=0)
+    kept, history = train_reward(inputs, cells[:, None], actions[:, None], learning, validation=validation,
+                                 log=lambda s: None)
+    from acganirl.forecast.model import SceneReward, make_loss
+    loss = make_loss(SceneReward((8, 8)), 40)
+    kept_nll = float(loss(kept, val_inputs, val_cells[:, None], val_actions[:, None],
+                          np.ones((len(val_inputs), 1), np.float32)))
+    assert kept_nll == pytest.approx(min(h["val_nll"] for h in history if h["val_nll"] != ""), rel=1e-4)

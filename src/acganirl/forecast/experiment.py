@@ -177,7 +177,7 @@ def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=p
                                                 log=log)
     decoder_wall = time.perf_counter() - t
     atomic_write_bytes(run.path / "decoder.msgpack", serialization.msgpack_serialize(jax.device_get(decoder_params)))
-    steps_per_epoch = max(1, len(inputs) // config.reward.batch_size)
+    steps = max((h["step"] for h in history), default=0)
     summary = {
         "source": train.source, "scenes": {s: len(v) for s, v in splits.items()},
         "scenarios": list(train.scenario_names), "grid": {"extent": list(grid.extent), "size": grid.size,
@@ -187,20 +187,28 @@ def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=p
         "train_futures_inside_grid": futures_inside(grid, train.future),
         "expert_moves": {"median": float(np.median(lengths)), "max": int(raw_lengths.max()),
                          "cut_at_horizon": float(np.mean(raw_lengths > horizon))},
-        "reward_training": {"epochs": config.reward.epochs, "steps": steps_per_epoch * config.reward.epochs,
+        "reward_training": {"max_epochs": config.reward.epochs, "steps": steps,
                             "wall_time_s": reward_wall,
-                            "scenes_per_s": steps_per_epoch * config.reward.batch_size * config.reward.epochs
-                            / max(reward_wall, 1e-9),
+                            "scenes_per_s": steps * config.reward.batch_size / max(reward_wall, 1e-9),
                             "final_train_nll": next((h["train_nll"] for h in reversed(history)
                                                      if h["train_nll"] != ""), None),
-                            "final_val_nll": next((h["val_nll"] for h in reversed(history) if h["val_nll"] != ""),
-                                                  None)},
+                            **_validation_summary(history)},
         "decoder": {"train_mse_m2": decoder_mse, "wall_time_s": decoder_wall},
         "virtual": config.virtual, "generator": generator,
         "wall_time_s": time.perf_counter() - start,
     }
     write_json(run.path / "summary.json", summary)
     return summary
+
+
+def _validation_summary(history: list[dict]) -> dict:
+    """Epochs run, the epoch whose parameters were kept (lowest validation NLL) and that NLL."""
+    rows = [h for h in history if h["val_nll"] != ""]
+    if not rows:
+        return {}
+    best = min(rows, key=lambda h: h["val_nll"])
+    return {"epochs_run": rows[-1]["epoch"] + 1, "kept_epoch": best["epoch"] + 1, "lowest_val_nll": best["val_nll"],
+            "last_val_nll": rows[-1]["val_nll"]}
 
 
 def _save_npz(path: Path, **arrays) -> None:

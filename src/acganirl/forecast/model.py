@@ -52,7 +52,9 @@ class SceneReward(nn.Module):
 
 @dataclass(frozen=True)
 class RewardTrainConfig:
-    """Reward training: 100 epochs at learning rate 1e-3 (the issue's defaults), loss logged every 100 steps."""
+    """Reward training: up to 100 epochs at learning rate 1e-3, loss logged every 100 steps; the parameters kept
+    are those of the epoch with the lowest validation NLL, and training stops after ``patience`` epochs without
+    a new lowest."""
 
     epochs: int = 100
     learning_rate: float = 1e-3
@@ -65,6 +67,9 @@ class RewardTrainConfig:
     virtual_weight: float = 1.0
     """Weight of one virtual plan's log-likelihood relative to one real plan's."""
     log_every: int = 100
+    patience: int = 20
+    """Epochs without a lower validation NLL before training stops (0: run every epoch). On the highway-env set
+    the validation NLL was lowest near epoch 10 and rose after (2.98 at epoch 10, 5.16 at epoch 40)."""
     seed: int = 0
 
 
@@ -88,10 +93,11 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
 
     ``inputs`` [N, G, G, C], ``cells``/``actions`` [N, P, T + 1] (P plans per scene, each as
     :func:`~.grid.padded_expert_paths` makes them), ``weights`` [N, P] (default 1); ``validation`` =
-    (inputs, cells, actions) for the per-epoch validation NLL.
+    (inputs, cells, actions) for the per-epoch validation NLL, which picks the parameters returned (the
+    lowest's) and stops training after ``config.patience`` epochs without a new lowest.
     With a :class:`~acganirl.rundir.RunDir` ``run``, the history goes to ``training.csv`` and the state
-    (params, optimiser, epoch, shuffling generator) is checkpointed atomically every ``checkpoint_every``
-    epochs; a run with a checkpoint continues from it.
+    (params, optimiser, epoch, shuffling generator, the best epoch so far) is checkpointed atomically
+    every ``checkpoint_every`` epochs and when training stops; a run with a checkpoint continues from it.
     """
     net = SceneReward(config.widths, config.kernel)
     key = jax.random.PRNGKey(config.seed)
@@ -110,11 +116,12 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
     evaluate = jax.jit(loss_fn)
     rng = np.random.default_rng(config.seed)
     history, step, first_epoch, done_before = [], 0, 0, 0
+    best = {"val_nll": float("inf"), "epoch": -1, "params": params}
     if run is not None and run.has_checkpoint():
         state = run.load_checkpoint()
         params, opt_state = state["params"], state["opt_state"]
         rng.bit_generator.state = state["rng"]
-        history, step, first_epoch = state["history"], state["step"], state["epoch"]
+        history, step, first_epoch, best = state["history"], state["step"], state["epoch"], state["best"]
         done_before = step
         log(f"resuming reward training at epoch {first_epoch} (step {step})")
     csv = None if run is None else CsvLog(run.path / "training.csv", list(HISTORY_FIELDS))
@@ -132,7 +139,18 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
         if csv is not None:
             csv.append(row)
 
+    def save(epoch: int) -> None:
+        if run is not None:
+            run.save_checkpoint({"params": jax.device_get(params), "opt_state": jax.device_get(opt_state),
+                                 "rng": rng.bit_generator.state, "history": history, "step": step,
+                                 "epoch": epoch, "best": jax.device_get(best)})
+
+    def patience_spent(epoch: int) -> bool:
+        return validation is not None and config.patience > 0 and epoch - best["epoch"] > config.patience
+
     for epoch in range(first_epoch, config.epochs):
+        if patience_spent(epoch):
+            break
         order = rng.permutation(n)
         for b in range(batches):
             idx = order[b * config.batch_size:(b + 1) * config.batch_size]
@@ -147,12 +165,15 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
         if validation is not None:
             val = _batched_mean(evaluate, params, *validation, batch=256)
             record({"step": step, "epoch": epoch, "train_nll": "", "val_nll": val, "scenes_per_s": speed()})
-            log(f"epoch {epoch + 1}/{config.epochs}  validation nll {val:.3f}")
-        if run is not None and ((epoch + 1) % checkpoint_every == 0 or epoch + 1 == config.epochs):
-            run.save_checkpoint({"params": jax.device_get(params), "opt_state": jax.device_get(opt_state),
-                                 "rng": rng.bit_generator.state, "history": history, "step": step,
-                                 "epoch": epoch + 1})
-    return params, history
+            if val < best["val_nll"]:
+                best = {"val_nll": val, "epoch": epoch, "params": params}
+            log(f"epoch {epoch + 1}/{config.epochs}  validation nll {val:.3f}  (lowest {best['val_nll']:.3f} at "
+                f"epoch {best['epoch'] + 1})")
+        if (epoch + 1) % checkpoint_every == 0 or epoch + 1 == config.epochs or patience_spent(epoch + 1):
+            save(epoch + 1)
+    if validation is None:
+        return params, history
+    return best["params"], history
 
 
 def _batched_mean(evaluate, params, inputs, cells, actions, batch: int) -> float:
