@@ -5,7 +5,10 @@ after the other; BENCHMARKS.md). Each run is a pipeline run directory under
 ``--out``; a run with ``summary.json`` is read, not repeated, and an unfinished
 one resumes from its checkpoints, so the script can be stopped and started again.
 The generator-only row comes from the AC-GAN-IRL runs (the generator's actor
-evaluated on the true reward during its adversarial phase).
+evaluated on the true reward during its adversarial phase). The numbers over seeds are
+:mod:`acganirl.bench.aggregate`'s, as in ``acganirl bench``, which runs such grids from
+suites, keyed by config, locally or on Ray; this script keeps its own layout
+(``--out/ALGO-ENV-sSEED``) for the results it made.
 
     python benchmarks/irl_rows.py --envs Hopper-v5 HalfCheetah-v5 --seeds 0 1 2 --out benchmarks/results/mujoco
 """
@@ -18,13 +21,10 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
+from acganirl.bench.aggregate import ROWS, row_cells, row_source
 from acganirl.pipeline import Pipeline
 from acganirl.presets import preset_config
 from acganirl.tables import markdown_table
-
-ROWS = ("ac-gan-irl", "gan-irl", "irl", "bc", "generator-only")
 
 
 def run_one(out: Path, algo: str, env_id: str, seed: int, preset: str, steps: int, generator_steps: int | None,
@@ -38,29 +38,6 @@ def run_one(out: Path, algo: str, env_id: str, seed: int, preset: str, steps: in
     config = preset_config(preset, algo=algo, env_id=env_id, seed=seed, total_steps=steps)
     overrides = {"generator_steps": generator_steps, "virtual_steps": virtual_steps}  # over the preset's values
     return Pipeline(config.replace(**{k: v for k, v in overrides.items() if v is not None}), run_dir).run()
-
-
-def row_cells(summaries: list[dict], key: str, irl_phase: bool = False) -> tuple[str, str, str, str]:
-    """metric 1 (mean +- std over seeds, unreached entered at the budget), reached/seeds, metric 2, wall time."""
-    parts = [s.get(key) for s in summaries if s.get(key) is not None]
-    if not parts:
-        return "-", "-", "-", "-"
-    reached = [p["reached_expert"] for p in parts]
-    def budget_of(s: dict) -> int:  # what an unreached run is entered at: the interactions it had
-        if key != "policy":
-            return s["interactions"].get("generator", s["budget"])
-        return s["interactions"]["irl"] if irl_phase else s["budget"]
-
-    metric = "interactions_to_expert_irl_phase" if irl_phase else "interactions_to_expert"
-    m1 = [p[metric] if p["reached_expert"] and p[metric] is not None else budget_of(s) for p, s in zip(parts, summaries)]
-    finals = [p["final_return"] for p in parts]
-    walls = [s["wall_time_s"] for s in summaries]
-    fmt = lambda xs: f"{np.mean(xs):.0f} +- {np.std(xs):.0f}"  # noqa: E731
-    if summaries[0]["algo"] == "bc" and key == "policy":  # no interactions: reached or not, nothing to count
-        m1_text = "0" if all(reached) else f"not reached ({len(reached) - sum(reached)} of {len(reached)} below the expert)"
-    else:
-        m1_text = fmt(m1) + ("" if all(reached) else " (unreached runs entered at their budget)")
-    return m1_text, f"{sum(reached)}/{len(parts)}", fmt(finals), f"{np.mean(walls) / 60:.1f}"
 
 
 def main() -> None:
@@ -100,7 +77,7 @@ def write_report(args, results) -> None:
     table, flat = [], []
     for env_id in args.envs:
         for row in ROWS:
-            algo, key = ("ac-gan-irl", "generator") if row == "generator-only" else (row, "policy")
+            algo, key = row_source(row)
             summaries = results.get((env_id, algo), [])
             if not summaries:
                 continue

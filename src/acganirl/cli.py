@@ -14,6 +14,7 @@ from typing import Annotated
 import tyro
 from tyro.conf import Positional
 
+from acganirl.bench.command import bench
 from acganirl.config import TrainConfig
 from acganirl.errors import UserError
 from acganirl.pipeline import PipelineConfig
@@ -336,6 +337,7 @@ COMMANDS = {
     "minari-import": minari_import,
     "gridworld": gridworld,
     "samples": samples,
+    "bench": bench,
 }
 
 

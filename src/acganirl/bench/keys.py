@@ -1,0 +1,79 @@
+"""Runs keyed by their resolved config, and the store that holds them.
+
+The key of a run is the SHA-256 of its resolved :class:`PipelineConfig` as JSON with
+sorted keys, without :data:`KEY_IGNORED` (fields that change how a run is shown or
+how often it saves, never what it computes). The store is a folder of run
+directories; bench names the ones it makes ``<algo>-<env>-s<seed>-<key[:8]>``, and
+finds any pipeline run directory of the store (a ``train`` run too) by the key of
+its ``config.json``, so the same resolved config is made once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from pathlib import Path
+
+from acganirl.config import from_dict, to_dict
+from acganirl.pipeline import PipelineConfig
+
+KEY_IGNORED = ("progress", "checkpoint_every")
+"""Fields left out of the key: a progress bar, and checkpoints (a resumed run repeats an uninterrupted one)."""
+
+
+def config_key(config: PipelineConfig | dict) -> str:
+    """SHA-256 (hex) of the config's JSON with sorted keys, :data:`KEY_IGNORED` removed at every level."""
+    data = to_dict(config) if isinstance(config, PipelineConfig) else config
+    data = _without_ignored(json.loads(json.dumps(data)))  # tuples -> lists, as config.json holds them
+    return hashlib.sha256(json.dumps(data, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def _without_ignored(value):
+    if isinstance(value, dict):
+        return {k: _without_ignored(v) for k, v in value.items() if k not in KEY_IGNORED}
+    if isinstance(value, list):
+        return [_without_ignored(v) for v in value]
+    return value
+
+
+def run_name(config: PipelineConfig, key: str) -> str:
+    """``<algo>-<env>-s<seed>-<key[:8]>``, the env id made safe for a folder name."""
+    env = re.sub(r"[^A-Za-z0-9._-]+", "_", config.env_id)
+    return f"{config.algo}-{env}-s{config.seed}-{key[:8]}"
+
+
+def key_of_run_dir(path: Path) -> str | None:
+    """The key of a pipeline run directory's ``config.json`` (read through the current config class,
+    so fields added since it was written take their defaults); None if it is not a pipeline run."""
+    try:
+        data = json.loads((path / "config.json").read_text())
+        return config_key(from_dict(PipelineConfig, data))
+    except (OSError, ValueError, TypeError, AttributeError):
+        return None
+
+
+def is_finished(path: Path) -> bool:
+    return (path / "summary.json").is_file() and (path / "metrics.csv").is_file()
+
+
+class Store:
+    """The run directories under one folder, indexed by key."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        self.by_key: dict[str, Path] = {}
+        if self.root.is_dir():
+            for config in sorted(self.root.glob("*/config.json")):
+                key = key_of_run_dir(config.parent)
+                if key is not None and (key not in self.by_key or _better(config.parent, self.by_key[key])):
+                    self.by_key[key] = config.parent
+
+    def path_for(self, name: str, key: str) -> Path:
+        """Where the run of ``key`` lives: an existing run directory of that config, else ``root/name``."""
+        return self.by_key.get(key, self.root / name)
+
+
+def _better(candidate: Path, current: Path) -> bool:
+    """Of two directories of one config, a finished one wins."""
+    return is_finished(candidate) and not is_finished(current)

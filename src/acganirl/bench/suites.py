@@ -1,0 +1,245 @@
+"""Suites: grids of (algorithm x env x seed x setting) runs, as data.
+
+A :class:`Suite` names its algorithms, envs, seeds and settings, a preset, and
+config overrides for every run (``common``), per env (``per_env``, where each
+env's budget lives) and per setting. Overrides are :class:`PipelineConfig`
+fields by dotted path (``"generator.agent.actor_lr"``) or as nested tables.
+The generator-only row is not a run: it is read from the AC-GAN-IRL runs.
+
+Built-in suites (:data:`SUITES`): ``paper``, ``lr`` and ``smoke``. A suite file
+(TOML or JSON, :func:`load_suite_file`) has the same fields::
+
+    name = "pendulum"
+    preset = "paper"
+    algos = ["ac-gan-irl", "irl"]
+    envs = ["Pendulum-v1"]
+    seeds = [0, 1, 2]
+    metric2_at = [0.5, 1.0]
+    [common]
+    "policy.eval_every" = 1000
+    [per_env."Pendulum-v1"]
+    total_steps = 20000
+    generator_steps = 6000
+    [[settings]]
+    name = "lr=1e-3"
+    algos = ["ac-gan-irl"]          # optional: the setting's runs are made for these algos only
+    overrides = { "generator.agent.actor_lr" = 1e-3, "generator.agent.critic_lr" = 1e-3 }
+
+**The paper's budgets.** The paper trains "nearly 10,000, 20,000 and 30,000 iterations"
+(InvertedPendulum, Hopper, HalfCheetah) with "the number of iterations for each round of
+training set to 20", and does not say what an iteration is. Here one iteration is one
+environment interaction on the run's counter (:data:`INTERACTIONS_PER_ITERATION`): the DDPG
+reading, one env step and, at ``updates_per_step = 1``, one gradient step. The budgets are the
+whole run's, every phase included; AC-GAN-IRL gives :data:`GENERATOR_SHARE` of its budget to
+the generator and :data:`VIRTUAL_SHARE` to D_vir. A round of 20 iterations is not a setting of
+its own: the update schedule is the preset's (``paper``: an update call every 200 steps).
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from acganirl.errors import UserError
+from acganirl.pipeline import ALGOS
+from acganirl.presets import PRESETS
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A named set of config overrides, for every algorithm of the suite or only for ``algos``."""
+
+    name: str
+    overrides: dict = field(default_factory=dict)
+    algos: tuple[str, ...] | None = None
+
+    def applies_to(self, algo: str) -> bool:
+        return self.algos is None or algo in self.algos
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A grid of pipeline runs and how its report reads them."""
+
+    name: str
+    algos: tuple[str, ...]
+    envs: tuple[str, ...]
+    seeds: tuple[int, ...]
+    per_env: dict = field(default_factory=dict)
+    """Overrides per env id; each env's ``total_steps`` (its budget) is set here."""
+    preset: str = "tuned"
+    """The preset every run starts from (:mod:`acganirl.presets`)."""
+    common: dict = field(default_factory=dict)
+    """Overrides of every run."""
+    settings: tuple[Setting, ...] = (Setting("default"),)
+    metric2_at: tuple[float, ...] = (0.25, 0.5, 1.0)
+    """Metric 2 is reported at these fractions of each env's budget."""
+    description: str = ""
+
+
+# --- the paper's experiments ------------------------------------------------------------------
+PAPER_ENVS = ("InvertedPendulum-v5", "Hopper-v5", "HalfCheetah-v5")
+PAPER_ITERATIONS = {"InvertedPendulum-v5": 10_000, "Hopper-v5": 20_000, "HalfCheetah-v5": 30_000}
+"""The paper's "nearly 10,000, 20,000 and 30,000 iterations"."""
+INTERACTIONS_PER_ITERATION = 1
+"""One iteration = one environment interaction on the run's counter (module docstring)."""
+GENERATOR_SHARE = 0.3
+"""AC-GAN-IRL's generator phase, as a share of the run's budget."""
+VIRTUAL_SHARE = 0.05
+"""D_vir's transitions, as a share of the run's budget (AC-GAN-IRL pays them in interactions)."""
+PAPER_SEEDS = (0, 1, 2, 3, 4)
+PAPER_LEARNING_RATES = (1e-3, 3e-4, 1e-4)
+"""The generator's learning rates of the paper's Figure 3 and Table 5 (actor and critic alike)."""
+
+PAPER_COMMON = {
+    # Budgets of 10,000 to 30,000 interactions: 1,000 random steps per phase instead of 2,000, an
+    # evaluation every 500 (metric 1's resolution) and a checkpoint every 5,000.
+    "generator.learning_starts": 1_000, "policy.learning_starts": 1_000,
+    "generator.eval_every": 500, "policy.eval_every": 500,
+    "generator.checkpoint_every": 5_000, "policy.checkpoint_every": 5_000,
+}
+
+
+def paper_budgets(interactions_per_iteration: int = INTERACTIONS_PER_ITERATION) -> dict:
+    """Per-env overrides: the whole run's budget and AC-GAN-IRL's generator and D_vir shares of it."""
+    out = {}
+    for env_id, iterations in PAPER_ITERATIONS.items():
+        budget = iterations * interactions_per_iteration
+        out[env_id] = {"total_steps": budget, "generator_steps": int(GENERATOR_SHARE * budget),
+                       "virtual_steps": int(VIRTUAL_SHARE * budget)}
+    return out
+
+
+def lr_setting(lr: float) -> Setting:
+    """AC-GAN-IRL's generator (actor and critic) at learning rate ``lr``; the IRL phase keeps the preset's."""
+    name = f"lr={lr:.0e}".replace("e-0", "e-")  # lr=3e-4
+    return Setting(name, {"generator.agent.actor_lr": lr, "generator.agent.critic_lr": lr}, ("ac-gan-irl",))
+
+
+PAPER = Suite(
+    name="paper", preset="paper", algos=("ac-gan-irl", "gan-irl", "irl", "bc"), envs=PAPER_ENVS, seeds=PAPER_SEEDS,
+    per_env=paper_budgets(), common=PAPER_COMMON, settings=(Setting("paper"),),
+    description="The paper's Tables 2-4 and 6 and Figure 3 (left): the five rows on the three MuJoCo tasks, 5 seeds.")
+
+LR = Suite(
+    name="lr", preset="paper", algos=("ac-gan-irl",), envs=PAPER_ENVS, seeds=PAPER_SEEDS,
+    per_env=paper_budgets(), common=PAPER_COMMON, settings=tuple(lr_setting(lr) for lr in PAPER_LEARNING_RATES),
+    description="The paper's Table 5 and Figure 3 (middle, right): AC-GAN-IRL's generator at three learning rates. "
+                "lr=3e-4 is the paper preset's own rate, so those runs are the paper suite's AC-GAN-IRL runs.")
+
+SMOKE_NET = {"hidden": (64, 64), "batch_size": 64}
+SMOKE = Suite(
+    name="smoke", preset="paper", algos=("ac-gan-irl", "gan-irl", "irl", "bc"), envs=("InvertedPendulum-v5",),
+    seeds=(0, 1),
+    per_env={"InvertedPendulum-v5": {"total_steps": 2_000, "generator_steps": 800, "virtual_steps": 200}},
+    common={"n_demos": 4, "generator.learning_starts": 200, "policy.learning_starts": 200,
+            "generator.eval_every": 200, "policy.eval_every": 200, "generator.eval_episodes": 2,
+            "policy.eval_episodes": 2, "generator.agent": SMOKE_NET, "policy.agent": SMOKE_NET,
+            "generator.checkpoint_every": 400, "policy.checkpoint_every": 400,
+            "generator_reward.discriminator": SMOKE_NET, "maxent.hidden": (64, 64), "maxent.batch_size": 64,
+            "gan.hidden": (64, 64), "gan.discriminator": SMOKE_NET, "gan.steps": 200, "bc.hidden": (64, 64),
+            "bc.steps": 300},
+    settings=(Setting("lr=3e-4", {"generator.agent.actor_lr": 3e-4, "generator.agent.critic_lr": 3e-4}),
+              lr_setting(1e-3)),
+    metric2_at=(0.5, 1.0),
+    description="The same machinery on tiny budgets: 10 runs of 2,000 interactions on InvertedPendulum-v5.")
+
+SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE)}
+
+
+def named_suite(name: str) -> Suite:
+    if name not in SUITES:
+        raise UserError(f"unknown suite {name!r}: choose one of {', '.join(SUITES)} or pass --suite-file")
+    return SUITES[name]
+
+
+# --- suite files -------------------------------------------------------------------------------
+SUITE_KEYS = {"name", "algos", "envs", "seeds", "per_env", "preset", "common", "settings", "metric2_at", "description"}
+
+
+def load_suite_file(path: str | Path) -> Suite:
+    """A suite from a TOML or JSON file (fields of :class:`Suite`; module docstring)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise UserError(f"cannot read suite file {path}: {exc.strerror}") from None
+    try:
+        data = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        kind = "JSON" if path.suffix == ".json" else "TOML"
+        raise UserError(f"suite file {path} is not valid {kind}: {' '.join(str(exc).split())}") from None
+    return suite_from_dict(data, where=str(path))
+
+
+def suite_from_dict(data: dict, where: str = "suite") -> Suite:
+    """Check a suite's fields and types; every problem is one line naming ``where``."""
+    if not isinstance(data, dict):
+        raise UserError(f"{where}: a suite is a table of fields")
+    unknown = set(data) - SUITE_KEYS
+    if unknown:
+        raise UserError(f"{where}: unknown suite field(s) {', '.join(sorted(unknown))}; "
+                        f"known: {', '.join(sorted(SUITE_KEYS))}")
+    missing = {"name", "algos", "envs", "seeds"} - set(data)
+    if missing:
+        raise UserError(f"{where}: missing suite field(s) {', '.join(sorted(missing))}")
+    algos = _names(data["algos"], "algos", where)
+    for algo in algos:
+        if algo not in ALGOS:
+            raise UserError(f"{where}: unknown algorithm {algo!r} in algos: choose from {', '.join(ALGOS)}")
+    envs = _names(data["envs"], "envs", where)
+    seeds = data["seeds"]
+    if not isinstance(seeds, list) or not seeds or not all(type(s) is int for s in seeds):
+        raise UserError(f"{where}: seeds must be a non-empty list of integers")
+    preset = data.get("preset", "tuned")
+    if preset not in PRESETS:
+        raise UserError(f"{where}: unknown preset {preset!r}: choose one of {', '.join(PRESETS)}")
+    per_env = _table(data.get("per_env", {}), "per_env", where)
+    for env_id, overrides in per_env.items():
+        _table(overrides, f"per_env.{env_id}", where)
+    settings = tuple(_setting(s, i, where) for i, s in enumerate(data.get("settings", [{"name": "default"}])))
+    if len({s.name for s in settings}) != len(settings):
+        raise UserError(f"{where}: setting names must be different")
+    metric2_at = data.get("metric2_at", [0.25, 0.5, 1.0])
+    if not isinstance(metric2_at, list) or not all(isinstance(x, (int, float)) and 0 < x <= 1 for x in metric2_at):
+        raise UserError(f"{where}: metric2_at must be a list of fractions of the budget in (0, 1]")
+    if not isinstance(data["name"], str) or not data["name"]:
+        raise UserError(f"{where}: name must be a non-empty string")
+    return Suite(name=data["name"], algos=algos, envs=envs, seeds=tuple(seeds), per_env=per_env, preset=preset,
+                 common=_table(data.get("common", {}), "common", where), settings=settings,
+                 metric2_at=tuple(float(x) for x in metric2_at), description=str(data.get("description", "")))
+
+
+def suite_to_dict(suite: Suite) -> dict:
+    """The suite as plain data (``suite.json`` of a results directory; :func:`suite_from_dict` reads it back)."""
+    return {"name": suite.name, "description": suite.description, "preset": suite.preset, "algos": list(suite.algos),
+            "envs": list(suite.envs), "seeds": list(suite.seeds), "metric2_at": list(suite.metric2_at),
+            "common": suite.common, "per_env": suite.per_env,
+            "settings": [{"name": s.name, "overrides": s.overrides, **({"algos": list(s.algos)} if s.algos else {})}
+                         for s in suite.settings]}
+
+
+def _names(value, key: str, where: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise UserError(f"{where}: {key} must be a non-empty list of strings")
+    return tuple(value)
+
+
+def _table(value, key: str, where: str) -> dict:
+    if not isinstance(value, dict):
+        raise UserError(f"{where}: {key} must be a table of config overrides")
+    return value
+
+
+def _setting(value, index: int, where: str) -> Setting:
+    if not isinstance(value, dict) or not isinstance(value.get("name"), str):
+        raise UserError(f"{where}: settings[{index}] must be a table with a name")
+    unknown = set(value) - {"name", "overrides", "algos"}
+    if unknown:
+        raise UserError(f"{where}: settings[{index}] has unknown field(s) {', '.join(sorted(unknown))} "
+                        "(a setting has name, overrides and algos)")
+    algos = value.get("algos")
+    return Setting(value["name"], _table(value.get("overrides", {}), f"settings[{index}].overrides", where),
+                   None if algos is None else _names(algos, f"settings[{index}].algos", where))

@@ -1,0 +1,300 @@
+"""acganirl bench: the smoke suite locally and on a real local Ray cluster, reuse by config, resume after a kill,
+failures recorded and retried, one-line errors for bad input."""
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import pickle
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from acganirl.bench.keys import Store, config_key
+from acganirl.bench.runspec import expand
+from acganirl.bench.run_suite import run_suite
+from acganirl.bench.suites import SMOKE, SUITES, Setting, load_suite_file, suite_from_dict, suite_to_dict
+from acganirl.cli import main as cli_main
+from acganirl.errors import UserError
+
+SMALL = {"hidden": [32, 32], "batch_size": 32}
+PENDULUM_IRL = {  # one small IRL run on Pendulum-v1 (episodes of 200 steps), checkpointed every 400 interactions
+    "name": "pendulum-irl", "preset": "paper", "algos": ["irl"], "envs": ["Pendulum-v1"], "seeds": [0],
+    "per_env": {"Pendulum-v1": {"total_steps": 6_000}},
+    "common": {"n_demos": 4, "policy.learning_starts": 200, "policy.eval_every": 400, "policy.eval_episodes": 1,
+               "policy.checkpoint_every": 400, "policy.agent": SMALL, "maxent.hidden": [32, 32],
+               "maxent.batch_size": 32},
+}
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def attempts(run_dir: Path) -> list[dict]:
+    return json.loads((run_dir / "bench.json").read_text())["attempts"]
+
+
+def assert_every_run_has_a_row(suite, out: Path):
+    rows = read_csv(out / "runs.csv")
+    expected = {(s.key, row) for s in expand(suite) for row in (["ac-gan-irl", "generator-only"]
+                                                                 if s.algo == "ac-gan-irl" else [s.algo])}
+    assert {(r["key"], r["row"]) for r in rows} == expected
+    for r in rows:
+        if r["status"] == "finished":
+            assert all(math.isfinite(float(r[k])) for k in ("metric1", "final_return", "best_return", "wall_time_s"))
+        else:
+            assert r["status"] == "failed" and r["error"], r
+    return rows
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    """The smoke suite once, on two local worker processes."""
+    root = tmp_path_factory.mktemp("smoke")
+    started = time.perf_counter()
+    report = run_suite(SMOKE, root / "out", store=root / "store", workers=2, retries=0)
+    return root, report, time.perf_counter() - started
+
+
+def test_smoke_suite_local_runs_every_run_and_writes_the_report(smoke):
+    root, report, _ = smoke
+    out = root / "out"
+    rows = assert_every_run_has_a_row(SMOKE, out)
+    assert all(r["status"] == "finished" and float(r["peak_rss_mb"]) > 0 for r in rows)
+    evaluations = read_csv(out / "evaluations.csv")
+    assert {r["key"] for r in evaluations} == {s.key for s in expand(SMOKE)}
+    assert {r["row"] for r in evaluations} == {"ac-gan-irl", "gan-irl", "irl", "bc", "generator-only"}
+    losses = read_csv(out / "losses.csv")
+    assert {r["phase"] for r in losses} == {"generator", "irl"}
+    assert all(math.isfinite(float(r["actor_loss"])) for r in losses)
+    text = report.read_text()
+    for heading in ("## InvertedPendulum-v5, setting `lr=3e-4`", "## Table 6", "## Table 5", "## Every run"):
+        assert heading in text
+    for image in ("returns-InvertedPendulum-v5-lr_3e-4.png", "losses-InvertedPendulum-v5.png"):
+        assert f"(figures/{image})" in text and (out / "figures" / image).read_bytes()[:4] == b"\x89PNG"
+    for r in rows:  # every run's directory is in the results directory
+        assert (out / "runs" / Path(r["run_dir"]).name / "summary.json").is_file()
+
+
+def test_a_second_invocation_makes_no_new_run(smoke, capsys):
+    root, _, _ = smoke
+    store = root / "store"
+    before = {p.name: len(attempts(p)) for p in store.iterdir() if p.is_dir()}
+    run_suite(SMOKE, root / "out-again", store=store, workers=2)
+    assert "10 finished (reused)" in capsys.readouterr().out
+    assert {p.name: len(attempts(p)) for p in store.iterdir() if p.is_dir()} == before
+    assert read_csv(root / "out-again" / "runs.csv") == read_csv(root / "out" / "runs.csv")
+
+
+def test_a_different_setting_makes_one_new_run(smoke):
+    root, _, _ = smoke
+    store = root / "store"
+    before = {p.name for p in store.iterdir() if p.is_dir()}
+    suite = dataclasses.replace(SMOKE, name="smoke-variant", algos=("irl", "bc"), seeds=(0,),
+                                settings=(SMOKE.settings[0], Setting("bc-200", {"bc.steps": 200}, ("bc",))))
+    run_suite(suite, root / "out-variant", store=store)
+    new = {p.name for p in store.iterdir() if p.is_dir()} - before
+    assert len(new) == 1 and new.pop().startswith("bc-InvertedPendulum-v5-s0-")
+    assert_every_run_has_a_row(suite, root / "out-variant")
+
+
+def test_smoke_suite_on_a_local_ray_cluster(smoke):
+    """The command starts a local Ray; three runs are made again as Ray tasks, the rest reused."""
+    root, _, _ = smoke
+    store = root / "ray-store"
+    shutil.copytree(root / "store", store, symlinks=True)
+    seed1 = sorted(p for p in store.iterdir() if "-s1-" in p.name)
+    remade = [next(p for p in seed1 if p.name.startswith("ac-gan-irl-")),
+              *(p for p in seed1 if p.name.startswith(("irl-", "bc-")))]
+    for path in remade:
+        shutil.rmtree(path)
+    run_suite(SMOKE, root / "out-ray", store=store, runner="ray", workers=2, retries=0)
+    rows = assert_every_run_has_a_row(SMOKE, root / "out-ray")
+    assert all(r["status"] == "finished" for r in rows)
+    for path in remade:
+        (attempt,) = attempts(path)
+        assert attempt["runner"] == "ray" and attempt["ok"] and attempt["peak_rss_mb"] > 0
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def ray_cluster():
+    """``ray start --head`` in a session of its own, ended by its process group."""
+    port = _free_port()
+    ray = Path(sys.executable).with_name("ray")
+    process = subprocess.Popen([str(ray), "start", "--head", "--block", "--num-cpus", "2", "--port", str(port),
+                                "--disable-usage-stats", "--include-dashboard", "false"],
+                               start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            break
+        except OSError:
+            assert time.time() < deadline and process.poll() is None, "ray start --head did not come up"
+            time.sleep(0.5)
+    time.sleep(2)  # the raylet registers after the GCS port opens
+    yield f"127.0.0.1:{port}"
+    os.killpg(process.pid, signal.SIGTERM)
+    try:
+        process.wait(5)
+    except subprocess.TimeoutExpired:
+        pass
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    process.wait()
+
+
+def test_ray_cluster_by_address(ray_cluster, tmp_path):
+    suite = dataclasses.replace(SMOKE, name="smoke-bc", algos=("bc",), settings=SMOKE.settings[:1])
+    run_suite(suite, tmp_path / "out", store=tmp_path / "store", runner="ray", address=ray_cluster)
+    rows = assert_every_run_has_a_row(suite, tmp_path / "out")
+    assert all(r["status"] == "finished" for r in rows)
+    for row in rows:
+        (attempt,) = attempts(Path(row["run_dir"]))
+        assert attempt["runner"] == "ray" and attempt["pid"] != os.getpid()
+    assert not list((tmp_path / "store").glob(".bench-token-*"))
+
+
+def test_a_ray_task_that_cannot_see_the_store_works_on_a_copy_sent_back(tmp_path):
+    from acganirl.bench.ray_runner import pack, ray_attempt, unpack
+    from acganirl.bench.runner import replace_dir
+
+    spec = next(s for s in expand(SMOKE) if s.algo == "bc")
+    result = ray_attempt(dataclasses.asdict(spec.config), str(tmp_path / "store" / spec.name),
+                         str(tmp_path / "no-token"), "token", None)
+    assert result["attempt"]["ok"] and not (tmp_path / "store").exists()
+    target = tmp_path / "store" / spec.name
+    replace_dir(target, unpack(result["packed"], tmp_path / "unpacked"))
+    assert (target / "summary.json").is_file() and Store(tmp_path / "store").by_key == {spec.key: target}
+    assert unpack(pack(target), tmp_path / "again").name == spec.name
+
+
+def test_a_killed_run_resumes_with_its_counter(tmp_path):
+    """SIGKILL the bench and its worker after the run's first checkpoint; the next invocation continues from it."""
+    suite_file = tmp_path / "suite.json"
+    suite_file.write_text(json.dumps(PENDULUM_IRL))
+    store, out = tmp_path / "store", tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "acganirl", "bench", "--suite-file", str(suite_file),
+                                "--store", str(store), "--out", str(out)], start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while time.time() < deadline and process.poll() is None and not list(store.glob("*/irl/checkpoint.pkl")):
+        time.sleep(0.05)
+    assert process.poll() is None, f"the bench ended before it could be killed: {process.stderr.read()}"
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    (run_dir,) = [p for p in store.iterdir() if p.is_dir()]
+    at_kill = pickle.loads((run_dir / "irl" / "checkpoint.pkl").read_bytes())
+    assert 0 < at_kill["interactions"] < 6_000 and not (run_dir / "summary.json").exists()
+    started = json.loads((run_dir / "provenance.json").read_text())["started"]
+    rows_at_kill = read_csv(run_dir / "irl" / "metrics.csv")[: at_kill["metric_rows"]]
+
+    assert cli_main(["bench", "--suite-file", str(suite_file), "--store", str(store), "--out", str(out)]) == 0
+    (attempt,) = attempts(run_dir)  # the killed attempt left no record; this one resumed
+    assert attempt["ok"] and attempt["resumed_from"] == at_kill["interactions"]
+    assert json.loads((run_dir / "provenance.json").read_text())["started"] == started  # the same run, not a new one
+    irl_rows = read_csv(run_dir / "irl" / "metrics.csv")
+    assert irl_rows[: len(rows_at_kill)] == rows_at_kill
+    interactions = [int(r["interactions"]) for r in read_csv(run_dir / "metrics.csv")]
+    assert interactions == sorted(set(interactions)) and interactions[-1] == 6_000
+    assert json.loads((run_dir / "summary.json").read_text())["interactions"]["total"] == 6_000
+
+
+def test_a_failing_run_is_retried_and_reported_with_its_error(tmp_path, capsys):
+    suite_file = tmp_path / "suite.toml"
+    suite_file.write_text('name = "broken"\nalgos = ["bc"]\nenvs = ["NoSuchEnv-v0"]\nseeds = [0]\n'
+                          '[per_env."NoSuchEnv-v0"]\ntotal_steps = 1000\n')
+    out = tmp_path / "out"
+    code = cli_main(["bench", "--suite-file", str(suite_file), "--store", str(tmp_path / "store"), "--out", str(out),
+                     "--retries", "2"])
+    assert code == 2 and "1 run(s) of suite broken failed" in capsys.readouterr().err
+    (run_dir,) = [p for p in (tmp_path / "store").iterdir() if p.is_dir()]
+    assert [a["ok"] for a in attempts(run_dir)] == [False, False, False]
+    error = json.loads((run_dir / "error.json").read_text())
+    assert "NoSuchEnv-v0" in error["error"] and error["attempts"] == 3
+    (row,) = read_csv(out / "runs.csv")
+    assert row["status"] == "failed" and row["error"] == error["error"]
+    report = (out / "report.md").read_text()
+    table = report.split("## NoSuchEnv-v0")[1].split("## Table 6")[0]
+    assert "s0: " + error["error"][:40] in table and error["error"] in report.split("## Failed runs")[1]
+
+
+def test_keys_ignore_progress_and_checkpoints_but_not_settings():
+    spec = expand(SMOKE)[0]
+    c = spec.config
+    quiet = c.replace(policy=c.policy.replace(progress=True, checkpoint_every=123))
+    assert config_key(quiet) == spec.key
+    assert config_key(c.replace(policy=c.policy.replace(noise_scale=0.3))) != spec.key
+    assert config_key(json.loads(json.dumps(dataclasses.asdict(c)))) == spec.key
+
+
+def test_built_in_suites_expand():
+    paper, lr = expand(SUITES["paper"]), expand(SUITES["lr"])
+    assert len(paper) == 4 * 3 * 5 and len(lr) == 3 * 3 * 5
+    budgets = {s.env_id: s.config.total_steps for s in paper}
+    assert budgets == {"InvertedPendulum-v5": 10_000, "Hopper-v5": 20_000, "HalfCheetah-v5": 30_000}
+    shared = {s.key for s in paper} & {s.key for s in lr}  # lr=3e-4 is the paper suite's AC-GAN-IRL
+    assert shared == {s.key for s in lr if s.setting == "lr=3e-4"} and len(shared) == 15
+    assert {s.config.generator.agent.actor_lr for s in lr} == {1e-3, 3e-4, 1e-4}
+
+
+def test_a_suite_file_in_toml_gives_the_same_runs_as_the_same_suite_in_json(tmp_path):
+    toml = tmp_path / "s.toml"
+    toml.write_text('name = "pendulum-irl"\npreset = "paper"\nalgos = ["irl"]\nenvs = ["Pendulum-v1"]\nseeds = [0]\n'
+                    '[per_env."Pendulum-v1"]\ntotal_steps = 6000\n[common]\nn_demos = 4\n'
+                    '"policy.learning_starts" = 200\n'
+                    '"policy.eval_every" = 400\n"policy.eval_episodes" = 1\n"policy.checkpoint_every" = 400\n'
+                    '"maxent.hidden" = [32, 32]\n"maxent.batch_size" = 32\n[common.policy.agent]\nhidden = [32, 32]\n'
+                    'batch_size = 32\n')
+    assert [s.key for s in expand(load_suite_file(toml))] == [s.key for s in expand(suite_from_dict(PENDULUM_IRL))]
+    as_data = json.loads(json.dumps(suite_to_dict(SMOKE)))  # a results directory's suite.json runs the same suite
+    assert [s.key for s in expand(suite_from_dict(as_data))] == [s.key for s in expand(SMOKE)]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--suite", "nope"], "unknown suite 'nope'"),
+    (["--suite", "smoke", "--runner", "spark"], "unknown runner 'spark'"),
+    (["--suite", "smoke", "--runner", "ray", "--address", "127.0.0.1:1"], "cannot reach a Ray cluster at 127.0.0.1:1"),
+    (["--suite", "smoke", "--suite-file", "x.toml"], "give one of --suite NAME or --suite-file FILE"),
+    (["--suite-file", "MISSING.toml"], "cannot read suite file MISSING.toml"),
+])
+def test_bad_input_is_one_line(argv, message, tmp_path, capsys):
+    assert cli_main(["bench", *argv, "--store", str(tmp_path / "store"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("acganirl: error: ") and message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("text, message", [
+    ("name = 'x'\nalgos = ['irl']\nenvs = ['Pendulum-v1']\nseeds = [0", "is not valid TOML"),
+    ("name = 'x'\nalgos = ['dqn']\nenvs = ['Pendulum-v1']\nseeds = [0]", "unknown algorithm 'dqn'"),
+    ("name = 'x'\nalgos = ['irl']\nenvs = ['Pendulum-v1']\nseeds = [0]\nbudget = 3", "unknown suite field(s) budget"),
+    ("name = 'x'\nalgos = ['irl']\nenvs = ['Pendulum-v1']\nseeds = [0]\n[common]\n'policy.nois_scale' = 0.3",
+     "unknown config field 'policy.nois_scale'"),
+    ("name = 'x'\nalgos = ['irl']\nenvs = ['Pendulum-v1']\nseeds = [0]\n[common]\n'policy.eval_every' = 'often'",
+     "policy.eval_every = 'often' does not fit its type int"),
+    ("name = 'x'\nalgos = ['ac-gan-irl']\nenvs = ['Pendulum-v1']\nseeds = [0]\n[common]\ntotal_steps = 100",
+     "leaves nothing of total_steps=100"),
+])
+def test_a_malformed_suite_file_is_one_line(text, message, tmp_path):
+    path = tmp_path / "suite.toml"
+    path.write_text(text)
+    with pytest.raises(UserError, match="^[^\n]*$") as info:
+        expand(load_suite_file(path))
+    assert message in str(info.value)
