@@ -51,8 +51,9 @@ def train(config: Annotated[ForecastConfig, tyro.conf.arg(name="")], run_dir: Pa
         config = forecast_config_from_dict(RunDir.open_existing(run_dir).read_config())
     summary = train_run(config, run_dir, resume=resume)
     r = summary["reward_training"]
+    speed = f"{r['scenes_per_s']:.0f} scenes/s" if r["scenes_per_s"] else "reward training time not recorded"
     print(f"trained on {summary['scenes']['train']} scenes in {summary['wall_time_s']:.0f} s "
-          f"({r['scenes_per_s']:.0f} scenes/s; kept epoch {r['kept_epoch']} of {r['epochs_run']}, validation NLL "
+          f"({speed}; kept epoch {r['kept_epoch']} of {r['epochs_run']}, validation NLL "
           f"{r['lowest_val_nll']:.3f}); "
           f"{100 * summary['test_futures_inside_grid']:.1f}% of test futures end inside the grid; run directory "
           f"{run_dir}")

@@ -166,11 +166,10 @@ def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=p
         generator["virtual_mean_moves"] = float(v_lengths.mean())
     val_inputs = scene_inputs(val, grid)
     val_cells, val_actions, _ = padded_expert_paths(grid, val.future, horizon)
-    t = time.perf_counter()
     params, history = train_reward(inputs, plans_cells, plans_actions, config.reward, weights=weights,
                                    validation=(val_inputs, val_cells[:, None], val_actions[:, None]), log=log, run=run,
                                    checkpoint_every=config.checkpoint_every)
-    reward_wall = time.perf_counter() - t
+    reward_wall = max((h.get("wall_s", 0.0) for h in history), default=0.0)  # every invocation's, not only this one's
     atomic_write_bytes(run.path / "reward.msgpack", serialization.msgpack_serialize(jax.device_get(params)))
     t = time.perf_counter()
     decoder_params, decoder_mse = train_decoder(train, grid.centres().reshape(-1, 2), cells, lengths, config.decoder,
@@ -189,13 +188,14 @@ def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=p
                          "cut_at_horizon": float(np.mean(raw_lengths > horizon))},
         "reward_training": {"max_epochs": config.reward.epochs, "steps": steps,
                             "wall_time_s": reward_wall,
-                            "scenes_per_s": steps * config.reward.batch_size / max(reward_wall, 1e-9),
+                            "scenes_per_s": steps * config.reward.batch_size / reward_wall if reward_wall else None,
                             "final_train_nll": next((h["train_nll"] for h in reversed(history)
                                                      if h["train_nll"] != ""), None),
                             **_validation_summary(history)},
         "decoder": {"train_mse_m2": decoder_mse, "wall_time_s": decoder_wall},
         "virtual": config.virtual, "generator": generator,
         "wall_time_s": time.perf_counter() - start,
+        "resumed": resume,
     }
     write_json(run.path / "summary.json", summary)
     return summary

@@ -32,7 +32,7 @@ from acganirl.forecast.planning import plan_log_likelihood
 from acganirl.grid.reward_models import patches
 from acganirl.rundir import CsvLog
 
-HISTORY_FIELDS = ("step", "epoch", "train_nll", "val_nll", "scenes_per_s")
+HISTORY_FIELDS = ("step", "epoch", "train_nll", "val_nll", "scenes_per_s", "wall_s")
 
 
 class SceneReward(nn.Module):
@@ -115,14 +115,14 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
 
     evaluate = jax.jit(loss_fn)
     rng = np.random.default_rng(config.seed)
-    history, step, first_epoch, done_before = [], 0, 0, 0
+    history, step, first_epoch, done_before, wall_before = [], 0, 0, 0, 0.0
     best = {"val_nll": float("inf"), "epoch": -1, "params": params}
     if run is not None and run.has_checkpoint():
         state = run.load_checkpoint()
         params, opt_state = state["params"], state["opt_state"]
         rng.bit_generator.state = state["rng"]
         history, step, first_epoch, best = state["history"], state["step"], state["epoch"], state["best"]
-        done_before = step
+        done_before, wall_before = step, state.get("wall_s", 0.0)
         log(f"resuming reward training at epoch {first_epoch} (step {step})")
     csv = None if run is None else CsvLog(run.path / "training.csv", list(HISTORY_FIELDS))
     if csv is not None:
@@ -134,7 +134,12 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
     def speed() -> float:
         return (step - done_before) * config.batch_size / max(time.perf_counter() - start, 1e-9)
 
+    def wall() -> float:
+        """Seconds of training, earlier invocations included."""
+        return wall_before + time.perf_counter() - start
+
     def record(row: dict) -> None:
+        row["wall_s"] = wall()
         history.append(row)
         if csv is not None:
             csv.append(row)
@@ -143,7 +148,7 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
         if run is not None:
             run.save_checkpoint({"params": jax.device_get(params), "opt_state": jax.device_get(opt_state),
                                  "rng": rng.bit_generator.state, "history": history, "step": step,
-                                 "epoch": epoch, "best": jax.device_get(best)})
+                                 "epoch": epoch, "best": jax.device_get(best), "wall_s": wall()})
 
     def patience_spent(epoch: int) -> bool:
         return validation is not None and config.patience > 0 and epoch - best["epoch"] > config.patience
