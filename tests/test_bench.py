@@ -43,6 +43,48 @@ def attempts(run_dir: Path) -> list[dict]:
     return json.loads((run_dir / "bench.json").read_text())["attempts"]
 
 
+SAMPLES = "## Virtual sample quality (D_vir against held-out demonstrations)"
+
+
+def sample_quality_tables(text: str) -> dict[str, str]:
+    """The virtual-sample-quality section's subsections, by heading ("ENV, setting `SETTING`")."""
+    section = text.split(SAMPLES)[1].split("\n## ")[0]
+    return {part.split("\n", 1)[0]: part for part in section.split("\n### ")[1:]}
+
+
+def table_row(table: str, run: str) -> list[str]:
+    (line,) = [line for line in table.splitlines() if line.startswith(f"| {run} ")]
+    return [cell.strip() for cell in line.strip("|").split("|")]
+
+
+def assert_sample_quality(suite, out: Path) -> dict[str, str]:
+    """A subsection per env and setting with a reference row and a row of finite statistics for every
+    finished ac-gan-irl and gan-irl run, its figure, and every row in sample_quality.csv."""
+    virtual = [s for s in expand(suite) if s.algo in ("ac-gan-irl", "gan-irl")]
+    tables = sample_quality_tables((out / "report.md").read_text())
+    assert set(tables) == {f"{s.env_id}, setting `{s.setting}`" for s in virtual}
+    rows = read_csv(out / "sample_quality.csv")
+    assert sorted((r["env"], r["setting"], r["key"]) for r in rows if r["set"] == "D_vir") == sorted(
+        (s.env_id, s.setting, s.key) for s in virtual)
+    for s in virtual:
+        table = tables[f"{s.env_id}, setting `{s.setting}`"]
+        cells = table_row(table, f"{s.algo} s{s.seed}")
+        (row,) = [r for r in rows if r["key"] == s.key and r["setting"] == s.setting]
+        if row["status"] == "finished" and not row["error"]:
+            assert cells[1:3] == ["D_vir", "finished"]
+            mmd2, accuracy = float(cells[4]), float(cells[6])
+            assert math.isfinite(mmd2) and 0 <= accuracy <= 1
+            assert math.isfinite(float(row["mmd2"])) and 0 <= float(row["classifier_accuracy"]) <= 1
+            assert 0 < float(row["mmd_p_value"]) <= 1 and math.isfinite(float(row["nearest_expert_distance"]))
+        assert table_row(table, "reference")[1] == "training demos"
+        folder = f"sample-quality/{s.env_id}" + (f"-{s.setting.replace('=', '_')}" if len(suite.settings) > 1 else "")
+        if any(r["mmd2"] for r in rows if r["setting"] == s.setting and r["set"] == "D_vir"):
+            assert f"({folder}/sample_quality.png)" in table
+            assert (out / folder / "sample_quality.png").read_bytes()[:4] == b"\x89PNG"
+            assert (out / folder / "sample_quality.csv").is_file() and (out / folder / "sample_quality.md").is_file()
+    return tables
+
+
 def assert_every_run_has_a_row(suite, out: Path):
     rows = read_csv(out / "runs.csv")
     expected = {(s.key, row) for s in expand(suite) for row in (["ac-gan-irl", "generator-only"]
@@ -81,6 +123,12 @@ def test_smoke_suite_local_runs_every_run_and_writes_the_report(smoke):
         assert heading in text
     for image in ("returns-InvertedPendulum-v5-lr_3e-4.png", "losses-InvertedPendulum-v5.png"):
         assert f"(figures/{image})" in text and (out / "figures" / image).read_bytes()[:4] == b"\x89PNG"
+    assert text.index("## Table 5") < text.index(SAMPLES) < text.index("## Failed runs")
+    tables = assert_sample_quality(SMOKE, out)
+    assert len(tables) == 2 and all(len(table_row(t, "reference")) == 10 for t in tables.values())
+    assert all(r["status"] == "finished" and r["mmd2"] for r in read_csv(out / "sample_quality.csv")
+               if r["set"] == "D_vir")
+    assert "The virtual-sample-quality section took" in text.rsplit("## Every run", 1)[1]
     for r in rows:  # every run's directory is in the results directory
         assert (out / "runs" / Path(r["run_dir"]).name / "summary.json").is_file()
 
@@ -93,6 +141,42 @@ def test_a_second_invocation_makes_no_new_run(smoke, capsys):
     assert "10 finished (reused)" in capsys.readouterr().out
     assert {p.name: len(attempts(p)) for p in store.iterdir() if p.is_dir()} == before
     assert read_csv(root / "out-again" / "runs.csv") == read_csv(root / "out" / "runs.csv")
+
+
+def test_report_only_lists_failed_unfinished_and_unreadable_runs_in_the_sample_quality_section(smoke, tmp_path):
+    """A store (links to the smoke runs) where one run failed, one did not run and one lost its D_vir."""
+    root, _, _ = smoke
+    suite = dataclasses.replace(SMOKE, name="smoke-samples", algos=("ac-gan-irl", "gan-irl"))
+    specs = {(s.algo, s.seed, s.setting): s for s in expand(suite)}
+    failed, unread, missing = (specs["ac-gan-irl", 1, "lr=3e-4"], specs["gan-irl", 1, "lr=3e-4"],
+                               specs["ac-gan-irl", 1, "lr=1e-3"])
+    made = Store(root / "store").by_key
+    store = tmp_path / "store"
+    store.mkdir()
+    for spec in specs.values():
+        source, target = made[spec.key], store / made[spec.key].name
+        if spec is failed:
+            target.mkdir()
+            shutil.copy(source / "config.json", target)
+            (target / "error.json").write_text(json.dumps({"error": "RuntimeError: boom", "attempts": 1}))
+        elif spec is unread:
+            shutil.copytree(source, target, ignore=shutil.ignore_patterns("virtual_demos.npz"))
+        elif spec is not missing:
+            os.symlink(source, target)
+    suite_file = tmp_path / "suite.json"
+    suite_file.write_text(json.dumps(suite_to_dict(suite)))
+    out = tmp_path / "out"
+    assert cli_main(["bench", "--suite-file", str(suite_file), "--store", str(store), "--out", str(out),
+                     "--report-only"]) == 2  # two runs are not finished
+    tables = assert_sample_quality(suite, out)
+    first, second = tables["InvertedPendulum-v5, setting `lr=3e-4`"], tables["InvertedPendulum-v5, setting `lr=1e-3`"]
+    assert table_row(first, "ac-gan-irl s1")[2] == "failed: RuntimeError: boom"
+    assert table_row(first, "gan-irl s1")[2].startswith("finished, sets not loaded: ")
+    assert "has no virtual_demos.npz" in table_row(first, "gan-irl s1")[2]
+    assert table_row(second, "ac-gan-irl s1")[2] == "not run"
+    assert [table_row(first, run)[2] for run in ("ac-gan-irl s0", "gan-irl s0")] == ["finished", "finished"]
+    rows = {(r["setting"], r["run"]): r for r in read_csv(out / "sample_quality.csv")}
+    assert rows["lr=3e-4", "gan-irl s1"]["error"].count("\n") == 0 and not rows["lr=3e-4", "gan-irl s1"]["mmd2"]
 
 
 def test_a_different_setting_makes_one_new_run(smoke):

@@ -3,12 +3,15 @@
 ::
 
     OUT/
-      report.md          per-env tables (the paper's Tables 2-4), Table 6, Table 5, Figure 3, failures, every run
+      report.md          per-env tables (the paper's Tables 2-4), Table 6, Table 5, Figure 3, virtual sample
+                         quality, failures, every run
       runs.csv           one row per (run, report row): status, error, metric 1, returns, wall time, peak memory
       evaluations.csv    every evaluation of every run (true-reward returns and the losses at that point)
       losses.csv         every update call's losses of every run
       suite.json         the suite as data
       figures/*.png
+      sample_quality.csv, sample-quality/ENV[-SETTING]/   D_vir against held-out demonstrations
+                         (:mod:`acganirl.bench.sample_quality_section`)
       runs/              a link to each run's directory in the store
 
 Which sections a suite gets follows from its settings: the learning-rate section (Table 5,
@@ -31,6 +34,7 @@ from acganirl.bench import aggregate
 from acganirl.bench.figures import plot_losses, plot_returns
 from acganirl.bench.records import (ID_FIELDS, RUN_FIELDS, Outcome, evaluation_rows, loss_rows, phase_of, run_rows,
                                     write_csv)
+from acganirl.bench.sample_quality_section import sample_quality_section
 from acganirl.bench.suites import Suite, suite_to_dict
 from acganirl.tables import markdown_table
 
@@ -63,8 +67,13 @@ def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[s
         parts.append(reduction_section(suite, outcomes, comparison))
     if lr:
         parts.append(learning_rate_section(suite, outcomes, lr, out))
+    samples = sample_quality_section(suite, outcomes, out)
+    parts.append(samples.text)
     parts.append(failures_section(outcomes))
     parts.append(runs_section(runs, out))
+    if samples.text:
+        parts.append(f"---\n\nThe virtual-sample-quality section took {samples.seconds:.0f} s "
+                     f"({samples.runs} runs measured).")
     path = out / "report.md"
     path.write_text("\n\n".join(p for p in parts if p) + "\n")
     return path

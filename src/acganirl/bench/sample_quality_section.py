@@ -1,0 +1,198 @@
+"""The report's virtual-sample-quality section: ``acganirl samples`` over each env/setting's AC-GAN-IRL and GAN-IRL runs.
+
+For every (env, setting) of the suite with ac-gan-irl or gan-irl runs, a table with the
+reference row (the runs' training demonstrations against their held-out demonstrations)
+and one row per run: D_vir's statistics for a finished run whose sets load, its status
+for a failed or unfinished one, and its one-line error for a finished one whose sets do
+not load. Statistics and files are those of :mod:`acganirl.sample_quality`, at a smaller
+cost (:data:`PERMUTATIONS`, :data:`MAX_PAIRS`)::
+
+    OUT/
+      sample_quality.csv                       every row of every table, with the run's ids, status and error
+      sample-quality/ENV[-SETTING]/            ENV alone when the suite has one setting
+        sample_quality.md, .csv, .png          as ``acganirl samples`` writes them, for the runs that load
+
+A run shared by several settings (one config) is loaded and measured once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from acganirl.bench.records import Outcome, write_csv
+from acganirl.bench.suites import Suite
+from acganirl.experts import DEFAULT_DATA_DIR
+from acganirl.tables import markdown_table
+
+PERMUTATIONS = 100
+"""Permutations of each MMD test (smallest p-value 1 / 101); ``acganirl samples`` defaults to 200."""
+MAX_PAIRS = 1_000
+"""Pairs drawn from each set when it holds more; ``acganirl samples`` defaults to 2,000."""
+SEED = 0
+"""Seed of the draws, the permutations and the classifier."""
+FOLDER = "sample-quality"
+TITLE = "Virtual sample quality (D_vir against held-out demonstrations)"
+VIRTUAL_ALGOS = ("ac-gan-irl", "gan-irl")
+"""The algorithms that make D_vir (as :data:`acganirl.sample_quality.run_sets.VIRTUAL_ALGOS`)."""
+HEADER = ["run", "set", "status", "pairs", "MMD²", "MMD p", "classifier accuracy", "nearest-expert distance",
+          "true return", "held-out expert return"]
+ID_FIELDS = ["env", "setting", "algo", "seed", "run", "set", "status", "error", "key"]
+
+
+@dataclass
+class Section:
+    text: str
+    """The section's Markdown ("" when the suite has no ac-gan-irl or gan-irl run)."""
+    seconds: float
+    runs: int
+    """Distinct runs measured."""
+    rows: list[dict] = dataclasses.field(default_factory=list)
+    """Tidy rows (``OUT/sample_quality.csv``)."""
+
+
+def sample_quality_section(suite: Suite, outcomes: list[Outcome], out: Path, data_dir: Path = DEFAULT_DATA_DIR,
+                           permutations: int = PERMUTATIONS, max_pairs: int = MAX_PAIRS, seed: int = SEED) -> Section:
+    """The section (a subsection per env and setting with ac-gan-irl or gan-irl runs) and its files under ``out``."""
+    started = time.perf_counter()
+    groups = [(env_id, s.name, [o for o in outcomes if o.spec.env_id == env_id and o.spec.setting == s.name
+                                and o.spec.algo in VIRTUAL_ALGOS])
+              for env_id in suite.envs for s in suite.settings]
+    groups = [g for g in groups if g[2]]
+    if not groups:
+        return Section("", 0.0, 0)
+    loaded, errors = load_finished((o for _, _, group in groups for o in group if o.status == "finished"), data_dir)
+    measured = measure(list(loaded.values()), permutations, max_pairs, seed, errors)
+    parts = [f"## {TITLE}", "", reading(permutations, max_pairs)]
+    tidy = []
+    for env_id, setting, group in groups:
+        folder = Path(FOLDER) / (_slug(env_id) + (f"-{_slug(setting)}" if len(suite.settings) > 1 else ""))
+        text, rows = group_section(env_id, setting, group, loaded, measured, errors, out, folder, seed)
+        parts += ["", text]
+        tidy += rows
+    write_csv(out / "sample_quality.csv", tidy, ID_FIELDS)
+    return Section("\n".join(parts), time.perf_counter() - started, len(measured), tidy)
+
+
+def reading(permutations: int, max_pairs: int) -> str:
+    return ("Each row compares a set of (s, a) pairs with the held-out expert demonstrations that no algorithm saw: "
+            "the closer it comes, the nearer MMD² is to 0 with a large permutation p-value, the nearer the "
+            "classifier's accuracy is to 0.5 (indistinguishable) and the smaller its mean distance to the nearest "
+            "held-out pair, and the training demonstrations' row (other episodes of the same expert) is the "
+            "reference to read D_vir's rows against, since pairs of one episode are not independent draws. "
+            f"{permutations} permutations (smallest p {1 / (1 + permutations):.3f}), at most {max_pairs:,} pairs "
+            "per set; the figures show the training, held-out and virtual pairs on the first two principal axes "
+            "of the expert pairs; `acganirl samples RUN_DIR ...` measures the same with more permutations and pairs.")
+
+
+def load_finished(outcomes, data_dir: Path = DEFAULT_DATA_DIR) -> tuple[dict, dict[Path, str]]:
+    """(run directory -> RunSets, run directory -> one-line error) for each distinct finished run."""
+    from acganirl.errors import UserError
+    from acganirl.sample_quality import load_run_sets
+
+    loaded, errors = {}, {}
+    for o in outcomes:
+        if o.path in loaded or o.path in errors:
+            continue
+        try:
+            loaded[o.path] = load_run_sets(o.path, data_dir)
+        except UserError as exc:
+            errors[o.path] = _one_line(str(exc))
+        except Exception as exc:  # noqa: BLE001 - a run that cannot be read must not cost the report
+            errors[o.path] = _one_line(f"{type(exc).__name__}: {exc}")
+    return loaded, errors
+
+
+def measure(runs: list, permutations: int, max_pairs: int, seed: int, errors: dict[Path, str]) -> dict:
+    """Run directory -> (reference row, D_vir row); one call for all runs (the reference is computed once per
+    demonstration set), run by run only if that call fails, so that one run's error stays its own."""
+    from acganirl.sample_quality import sample_rows
+
+    if not runs:
+        return {}
+    try:
+        rows = sample_rows(runs, permutations=permutations, max_pairs=max_pairs, seed=seed)
+        return {run.run_dir: (rows[2 * i], rows[2 * i + 1]) for i, run in enumerate(runs)}
+    except Exception:  # noqa: BLE001
+        pass
+    measured = {}
+    for run in runs:
+        try:
+            reference, virtual = sample_rows([run], permutations=permutations, max_pairs=max_pairs, seed=seed)
+            measured[run.run_dir] = (reference, virtual)
+        except Exception as exc:  # noqa: BLE001
+            errors[run.run_dir] = _one_line(f"{type(exc).__name__}: {exc}")
+    return measured
+
+
+def group_section(env_id: str, setting: str, group: list[Outcome], loaded: dict, measured: dict,
+                  errors: dict[Path, str], out: Path, folder: Path, seed: int) -> tuple[str, list[dict]]:
+    from acganirl.sample_quality import write_report
+
+    table, tidy, references = [], [], {}
+    for o in group:
+        if o.path in measured:
+            run = loaded[o.path]
+            split = (run.split["demos"], tuple(run.split["train"]), tuple(run.split["heldout"]))
+            references.setdefault(split, (measured[o.path][0], []))[1].append(o)
+    for reference, runs in references.values():
+        label = "reference" + (f" ({', '.join(_run_label(o) for o in runs)})" if len(references) > 1 else "")
+        table.append([label, "training demos", "-", *cells(reference)])
+        tidy.append({**dataclasses.asdict(reference), **_ids(env_id, setting, runs[0], "", ""), "algo": "",
+                     "seed": "", "key": "", "set": "training demos", "run": label})
+    for o in group:
+        if o.path in measured:
+            status, error, row = "finished", "", measured[o.path][1]
+        elif o.status != "finished":
+            status, error, row = o.status, o.error or "", None
+        else:
+            status, error, row = "finished, sets not loaded", errors.get(o.path, "not measured"), None
+        status_cell = status if not error else f"{status}: {error}"[:200]
+        table.append([_run_label(o), "D_vir", status_cell, *(cells(row) if row else ["-"] * 7)])
+        tidy.append({**(dataclasses.asdict(row) if row else {"run_dir": str(o.path)}),
+                     **_ids(env_id, setting, o, status, error)})
+    parts = [f"### {env_id}, setting `{setting}`", "", markdown_table(table, HEADER)]
+    runs = [loaded[p] for p in dict.fromkeys(o.path for o in group) if p in measured]
+    target = out / folder
+    if runs:
+        rows = [r for run in runs for r in measured[run.run_dir]]
+        try:
+            paths = write_report(runs, rows, target, seed=seed)
+            parts += ["", f"![{TITLE}, {env_id}, {setting}]({folder.as_posix()}/{paths['figure'].name})", "",
+                      f"Files: `{folder.as_posix()}/` ({', '.join(p.name for p in paths.values())}).", ]
+        except Exception as exc:  # noqa: BLE001
+            parts += ["", f"The files could not be written: {_one_line(f'{type(exc).__name__}: {exc}')}"]
+    else:
+        for name in ("sample_quality.md", "sample_quality.csv", "sample_quality.png"):  # none of an earlier report
+            (target / name).unlink(missing_ok=True)
+        parts += ["", "No run of this setting has virtual samples to measure yet."]
+    return "\n".join(parts), tidy
+
+
+def cells(r) -> list[str]:
+    """A :class:`~acganirl.sample_quality.SampleRow` as the cells of ``acganirl samples``' table, from pairs on."""
+    def ret(mean, std, n):
+        return "-" if mean is None else f"{mean:.1f} ± {std:.1f} ({n} ep.)"
+
+    return [str(r.pairs), f"{r.mmd2:.4f}", f"{r.mmd_p_value:.3f}", f"{r.classifier_accuracy:.3f}",
+            f"{r.nearest_expert_distance:.3f}", ret(r.return_mean, r.return_std, r.return_episodes),
+            ret(r.heldout_return_mean, r.heldout_return_std, r.heldout_episodes)]
+
+
+def _run_label(o: Outcome) -> str:
+    return f"{o.spec.algo} s{o.spec.seed}"
+
+
+def _ids(env_id: str, setting: str, o: Outcome, status: str, error: str) -> dict:
+    return {"env": env_id, "setting": setting, "algo": o.spec.algo, "seed": o.spec.seed, "key": o.spec.key,
+            "status": status, "error": error, "set": "D_vir", "run": _run_label(o)}
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-." else "_" for c in text)
