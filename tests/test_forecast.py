@@ -324,3 +324,14 @@ def test_reward_training_stops_without_progress_and_keeps_the_best_epoch(tiny_sc
     kept_nll = float(loss(kept, val_inputs, val_cells[:, None], val_actions[:, None],
                           np.ones((len(val_inputs), 1), np.float32)))
     assert kept_nll == pytest.approx(min(h["val_nll"] for h in history if h["val_nll"] != ""), rel=1e-4)
+
+
+def test_highway_tracks_never_jump_between_vehicles():
+    """Intersection vehicles leave and new ones spawn: a track must stay one vehicle's (no teleport)."""
+    from acganirl.forecast.highway_scenes import SCENARIOS, Scenario, record_scenario
+
+    short = Scenario(SCENARIOS["intersection"].env_id, episodes=1, stride=2, seconds=30.0)
+    scenes = record_scenario("intersection", short, 0, seed=1)
+    track = np.concatenate([scenes.past, scenes.future], axis=1)
+    steps = np.linalg.norm(np.diff(track, axis=1), axis=-1)
+    assert len(scenes) > 20 and steps.max() < 15.0  # 30 m/s at 0.5 s steps; a jump to another vehicle is far more

@@ -99,6 +99,7 @@ def record_episode(scenario: Scenario, seed: int) -> tuple[dict, dict, list, obj
         env.reset(seed=seed)
     base = env.unwrapped
     ids: dict[int, int] = {}
+    seen: list = []  # every vehicle ever seen stays referenced, so no new vehicle can reuse a removed one's id()
     positions: dict[int, dict] = {}
     headings: dict[int, dict] = {}
     crashed: set[int] = set()
@@ -106,7 +107,10 @@ def record_episode(scenario: Scenario, seed: int) -> tuple[dict, dict, list, obj
 
     def observe(step: int):
         for vehicle in base.road.vehicles:
-            agent = ids.setdefault(id(vehicle), len(ids))
+            if id(vehicle) not in ids:
+                ids[id(vehicle)] = len(ids)
+                seen.append(vehicle)
+            agent = ids[id(vehicle)]
             positions.setdefault(agent, {})[step] = np.array(vehicle.position, np.float64)
             headings.setdefault(agent, {})[step] = float(vehicle.heading)
             if vehicle.crashed:
