@@ -71,7 +71,7 @@ def history_features(past, dt: float) -> np.ndarray:
 @dataclass(frozen=True)
 class DecoderConfig:
     """The decoder's training: Adam at 1e-3, batches of 128 expert plans. 200 epochs take 14 s on the 2-core CPU
-    for 3,962 scenes (train MSE 4.1 m^2; 30 epochs left it at 12.0)."""
+    for 3,962 scenes (train MSE 4.1 m^2; 30 epochs left it at 12.0; highway-env, before its re-recording)."""
 
     epochs: int = 200
     learning_rate: float = 1e-3
