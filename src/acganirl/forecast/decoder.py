@@ -70,8 +70,8 @@ def history_features(past, dt: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DecoderConfig:
-    """The decoder's training: Adam at 1e-3, batches of 128 expert plans. 200 epochs take 14 s on the 2-core CPU
-    for 3,962 scenes (train MSE 4.1 m^2; 30 epochs left it at 12.0; highway-env, before its re-recording)."""
+    """The decoder's training: Adam at 1e-3, batches of 128 expert plans. 200 epochs take 12 s on the 2-core CPU
+    for the 3,969 highway-env training scenes (train MSE 1.3 m^2)."""
 
     epochs: int = 200
     learning_rate: float = 1e-3

@@ -69,7 +69,7 @@ class RewardTrainConfig:
     log_every: int = 100
     patience: int = 20
     """Epochs without a lower validation NLL before training stops (0: run every epoch). On the highway-env set
-    the validation NLL was lowest near epoch 10 and rose after (2.98 at epoch 10, 5.16 at epoch 40)."""
+    the validation NLL was lowest at epoch 50 (2.18) and training stopped after epoch 70 (2.39)."""
     seed: int = 0
 
 
