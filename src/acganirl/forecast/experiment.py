@@ -24,7 +24,6 @@ on the lane-change/turn subset) and ``figure5.png``.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -257,7 +256,3 @@ def forecast_config_from_dict(raw: dict) -> ForecastConfig:
     """Rebuild a :class:`ForecastConfig` from its ``config.json``."""
     from acganirl.config import from_dict
     return from_dict(ForecastConfig, raw)
-
-
-def with_overrides(config: ForecastConfig, **changes) -> ForecastConfig:
-    return dataclasses.replace(config, **changes)
