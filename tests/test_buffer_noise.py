@@ -31,6 +31,21 @@ def test_buffer_samples_only_filled_slots_and_round_trips():
         ReplayBuffer(4, 1, 1).sample_indices(np.random.default_rng(0), (1,))
 
 
+def test_resizing_keeps_the_newest_transitions_oldest_first():
+    buf = ReplayBuffer(capacity=3, obs_dim=1, action_dim=1)
+    for i in range(5):  # wrapped: slots hold 3, 4, 2
+        buf.add([i], [i], i, [i + 1], False, log_prob=-i)
+    grown = buf.resized(5)
+    assert (grown.capacity, grown.size, grown.cursor) == (5, 3, 3)
+    np.testing.assert_array_equal(grown.obs[:3, 0], [2, 3, 4])
+    np.testing.assert_array_equal(grown.log_probs[:3], [-2, -3, -4])
+    grown.add([5], [5], 5, [6], False)
+    np.testing.assert_array_equal(grown.obs[:4, 0], [2, 3, 4, 5])
+    shrunk = buf.resized(2)
+    assert (shrunk.size, shrunk.cursor) == (2, 0)
+    np.testing.assert_array_equal(shrunk.obs[:, 0], [3, 4])
+
+
 def test_ou_noise_is_correlated_and_resets():
     noise = OrnsteinUhlenbeckNoise(np.ones(1), scale=0.2, theta=0.15)
     rng = np.random.default_rng(0)

@@ -2,6 +2,7 @@
 
 import csv
 import dataclasses
+import json
 import subprocess
 import sys
 
@@ -110,6 +111,33 @@ def test_an_interrupted_irl_phase_resumes_with_its_counter(tmp_path):
     resumed = resume_pipeline(tmp_path / "run")
     assert resumed["interactions"] == reference["interactions"]
     assert resumed["policy"]["final_return"] == pytest.approx(reference["policy"]["final_return"])
+
+
+def test_an_extended_run_trains_as_one_given_the_larger_budget(tmp_path):
+    """Raise a finished run's budget with `train --resume DIR --steps N`: its IRL phase continues from
+    its checkpoint and ends where a run given N from the start ends (the old budget ends on an
+    episode boundary of Pendulum-v1's 200 steps, so no episode is cut)."""
+    from acganirl.cli import main as cli_main
+
+    config = tiny("ac-gan-irl", total_steps=2_100)  # IRL phase: 1,200 of 2,100
+    run_pipeline(config, tmp_path / "run")
+    reference = run_pipeline(config.replace(total_steps=2_700), tmp_path / "reference")
+    assert cli_main(["train", "--resume", str(tmp_path / "run"), "--steps", "2700"]) == 0
+    extended = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert extended["interactions"] == reference["interactions"] == {"total": 2_700, "generator": 600, "virtual": 300,
+                                                                     "irl": 1_800}
+    assert extended["budget"] == 2_700 and extended["budget_extended_from"] == [2_100]
+    assert json.loads((tmp_path / "run" / "irl" / "config.json").read_text())["total_steps"] == 1_800
+    rows, reference_rows = (read_csv(tmp_path / name / "irl" / "metrics.csv") for name in ("run", "reference"))
+    assert [r["interactions"] for r in rows] == [r["interactions"] for r in reference_rows] == ["1500", "2100", "2700"]
+    for row, ref in zip(rows, reference_rows):
+        for key in ("eval_return_mean", "critic_loss", "actor_loss", "reward_loss"):
+            assert float(row[key]) == pytest.approx(float(ref[key]), rel=1e-4, abs=1e-6), key
+    with pytest.raises(UserError, match="cannot shrink"):
+        Pipeline.resume(tmp_path / "run", total_steps=2_000)
+    run_pipeline(tiny("bc"), tmp_path / "bc")
+    with pytest.raises(UserError, match="no budget to extend"):
+        Pipeline.resume(tmp_path / "bc", total_steps=5_000)
 
 
 def test_learned_reward_exports_and_wraps_an_env(tmp_path):

@@ -114,7 +114,9 @@ TRAIN_USAGE = """AC-GAN-IRL, GAN-IRL, IRL or behaviour cloning on one env; write
 Besides the config flags below:
   --preset {paper,tuned}  the starting settings that the other flags change (default tuned; README, "Presets")
   --run-dir DIR           where the run writes (default runs/ALGO-ENV-sSEED)
-  --resume DIR            continue the run in DIR from wherever it stopped (its own config is used)
+  --resume DIR            continue the run in DIR from wherever it stopped (its own config is used);
+                          with --steps N above its budget, extend the run to N interactions (its IRL phase
+                          gets the extra ones; recorded in extensions.json)
 
 Example: acganirl train --algo ac-gan-irl --env Hopper-v5 --preset tuned --steps 200000 --seed 0"""
 
@@ -137,9 +139,12 @@ def train(argv: list[str]) -> None:
         if arg.split("=", 1)[0] == "--algo" and value not in ALGOS:
             raise UserError(f"unknown algorithm {value!r}: choose one of {', '.join(ALGOS)}")
     if known.resume is not None:
+        budget = argparse.ArgumentParser(add_help=False)
+        budget.add_argument("--steps", "--total-steps", dest="total_steps", type=int)
+        extend, rest = budget.parse_known_args(rest)
         if rest:
-            raise UserError(f"--resume uses the run's own config; drop {' '.join(rest)}")
-        pipeline = Pipeline.resume(known.resume)
+            raise UserError(f"--resume uses the run's own config (only --steps may raise its budget); drop {' '.join(rest)}")
+        pipeline = Pipeline.resume(known.resume, total_steps=extend.total_steps)
     else:
         env = {"env_id": known.env_id} if known.env_id else {}
         config = tyro.cli(PipelineConfig, default=preset_config(known.preset, **env), args=rest, prog="acganirl train",

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import datetime as dt
 import io
 import json
 import shutil
@@ -59,6 +60,8 @@ from acganirl.rundir import RunDir, write_json
 Algo = Literal["ac-gan-irl", "gan-irl", "irl", "bc"]
 ALGOS = ("ac-gan-irl", "gan-irl", "irl", "bc")
 VIRTUAL_SEED_OFFSET = 3_000_000
+EXTENSIONS = "extensions.json"
+"""A run directory's record of budget extensions (:meth:`Pipeline.resume`)."""
 """Start seeds of D_vir's episodes: apart from demonstration (2e6) and evaluation (1e6) seeds."""
 HELDOUT_SHARE = 0.2
 """Share of the episodes of a user's demonstration file held out from training (:func:`demo_split`)."""
@@ -182,12 +185,33 @@ class Pipeline:
         self.bc_eval: dict | None = None
 
     @classmethod
-    def resume(cls, run_dir: str | Path, data_dir: Path = DEFAULT_DATA_DIR) -> "Pipeline":
+    def resume(cls, run_dir: str | Path, data_dir: Path = DEFAULT_DATA_DIR, total_steps: int | None = None) -> "Pipeline":
+        """Continue the run in ``run_dir``; with ``total_steps`` above its budget, extend the budget.
+
+        An extension gives the extra interactions to the last phase (pi_k of the IRL phase; the
+        generator's and D_vir's shares stay as they were) and is recorded in ``extensions.json``
+        and the summary. See :meth:`Learner.extend` for how an extended run compares with one
+        given the larger budget from the start.
+        """
         run = RunDir.open_existing(run_dir)
         try:
             config = from_dict(PipelineConfig, run.read_config())
         except (TypeError, ValueError) as exc:
             raise UserError(f"{run.path / 'config.json'} is not a pipeline config ({exc})") from None
+        if total_steps is not None and total_steps != config.total_steps:
+            if config.algo == "bc":
+                raise UserError("a bc run takes no interactions: there is no budget to extend")
+            if total_steps < config.total_steps:
+                raise UserError(f"cannot shrink the run's budget from {config.total_steps} to {total_steps} interactions")
+            result = run.path / "irl" / "result.json"
+            if result.is_file() and json.loads(result.read_text()).get("stopped_early"):
+                raise UserError("the run's IRL phase stopped early (stop_at_expert): there is nothing to extend")
+            history = json.loads((run.path / EXTENSIONS).read_text()) if (run.path / EXTENSIONS).is_file() else []
+            history.append({"from": config.total_steps, "to": total_steps,
+                            "at": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")})
+            config = config.replace(total_steps=total_steps)
+            run.write_config(to_dict(config))
+            write_json(run.path / EXTENSIONS, history)
         return cls(config, run_dir, _resume=True, data_dir=data_dir)
 
     # --- phases ---------------------------------------------------------------------------------
@@ -271,6 +295,7 @@ class Pipeline:
         self.irl_start = json.loads(start_file.read_text())["interactions"]
         fresh = not (self.run_dir.path / "irl" / RunDir.CHECKPOINT).exists()
         self.policy_learner = self._learner("irl", self._rl_config(c.policy, remaining), self.reward, stop)
+        self.policy_learner.extend(remaining)  # a resumed run whose budget was raised (Pipeline.resume)
         if fresh and c.warm_start and self.generator is not None:
             self._warm_start(self.policy_learner)
         result = self.policy_learner.run()
@@ -342,6 +367,9 @@ class Pipeline:
             "wall_time_s": float(sum(self.phase_wall.values())),
             "wall_time_by_phase_s": dict(self.phase_wall),
         }
+        extensions = self.run_dir.path / EXTENSIONS
+        if extensions.is_file():
+            out["budget_extended_from"] = [e["from"] for e in json.loads(extensions.read_text())]
         if c.algo == "bc":
             ret = self.bc_eval["return_mean"]
             reached = ret >= c.expert_fraction * self.expert_return

@@ -125,6 +125,10 @@ class RunDir:
             raise UserError(f"{run.path} is not a run directory (no config.json)")
         return run
 
+    def write_config(self, config: dict) -> None:
+        """Replace the recorded config (atomically): a run whose budget was extended."""
+        write_json(self.path / "config.json", config)
+
     def read_config(self) -> dict:
         try:
             return json.loads((self.path / "config.json").read_text())

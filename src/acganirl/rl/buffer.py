@@ -68,6 +68,17 @@ class ReplayBuffer:
             **{name: getattr(self, name)[: self.size].copy() for name in self.FIELDS},
         }
 
+    def resized(self, capacity: int) -> "ReplayBuffer":
+        """A buffer of ``capacity`` holding the newest ``min(size, capacity)`` transitions, oldest first."""
+        order = (self.cursor - self.size + np.arange(self.size)) % self.capacity  # oldest to newest
+        keep = order[max(0, self.size - capacity):]
+        out = ReplayBuffer(capacity, self.obs.shape[1], self.actions.shape[1])
+        for name in self.FIELDS:
+            getattr(out, name)[: len(keep)] = getattr(self, name)[keep]
+        out.size = len(keep)
+        out.cursor = out.size % capacity
+        return out
+
     @classmethod
     def from_state_dict(cls, state: dict) -> "ReplayBuffer":
         buffer = cls(state["capacity"], state["obs"].shape[1], state["actions"].shape[1])

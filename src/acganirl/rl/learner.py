@@ -182,6 +182,29 @@ class Learner:
         learner.load_state_dict(checkpoint)
         return learner
 
+    def extend(self, total_steps: int) -> None:
+        """Raise the budget to ``total_steps``, so that :meth:`run` goes on from where it ended.
+
+        The replay buffer grows with it (its capacity is ``min(buffer_size, total_steps)``).
+        Nothing else in the loop reads the budget, so the extended run trains as a run given
+        ``total_steps`` from the start does, with two exceptions: when the old budget ended
+        mid-episode the continuation starts a new episode (as every resume does), and when it
+        was not a multiple of ``eval_every`` its final evaluation stays in the record.
+        """
+        old = self.config.total_steps
+        if total_steps < old:
+            raise UserError(f"cannot shrink a run's budget from {old} to {total_steps} interactions")
+        if total_steps == old:
+            return
+        if self.stopped_early:
+            raise UserError(f"the run stopped early at {self.t} of {old} steps (an evaluation ended it): "
+                            "there is nothing to extend")
+        self.config = self.config.replace(total_steps=total_steps)
+        self.buffer = self.buffer.resized(min(self.config.buffer_size, total_steps))
+        self.finished = False
+        if self.run_dir is not None:
+            self.run_dir.write_config(to_dict(self.config))
+
     # --- policy ------------------------------------------------------------------------------
     def policy(self) -> HostActor:
         """The current deterministic actor mu_theta as a numpy function obs -> action."""
