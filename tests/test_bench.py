@@ -382,3 +382,20 @@ def test_a_malformed_suite_file_is_one_line(text, message, tmp_path):
     with pytest.raises(UserError, match="^[^\n]*$") as info:
         expand(load_suite_file(path))
     assert message in str(info.value)
+
+
+def test_the_figures_band_is_a_bootstrap_interval_of_the_mean_within_the_runs_values():
+    import numpy as np
+
+    from acganirl.bench.figures import mean_band
+
+    # three runs evaluated at 0, 100, 200; the third has no value at 0 (it starts later) and one held value
+    curves = [[(0, 0.0), (100, 1000.0), (200, 1000.0)], [(0, 10.0), (100, 0.0), (200, 1000.0)], [(100, 1000.0)]]
+    x, mean, low, high = mean_band(curves)
+    np.testing.assert_array_equal(x, [0, 100, 200])
+    np.testing.assert_allclose(mean, [5.0, 2000 / 3, 1000.0])
+    assert 0.0 <= low[0] <= mean[0] <= high[0] <= 10.0
+    assert 0.0 <= low[1] < mean[1] < high[1] <= 1000.0  # a t-interval over these three would pass 1000
+    assert low[2] == high[2] == 1000.0
+    single_x, single_mean, single_low, _ = mean_band([[(0, 3.0)]])
+    assert single_mean[0] == 3.0 and np.isnan(single_low[0])  # one run: no band

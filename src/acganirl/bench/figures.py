@@ -2,14 +2,15 @@
 generator's actor and critic losses per learning rate).
 
 A row's curve is the mean over seeds of each run's latest value at or before each
-interaction count (the union of the runs' evaluation points), with a 95% confidence band
-for the mean: mean +- t(0.975, n - 1) * sd / sqrt(n), drawn where n >= 2 runs have a value.
+interaction count (the union of the runs' evaluation points), with a 95% percentile
+bootstrap band for the mean (seeds resampled with replacement, :data:`BAND_RESAMPLES`
+times, a fixed RNG), drawn where n >= 2 runs have a value. Unlike a t-interval over five
+seeds it stays within the values the runs took (a return band never leaves the task's range).
 Critic losses, on a log axis, are averaged as log10 (a geometric mean and its band).
 """
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import matplotlib
@@ -17,7 +18,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from scipy import stats  # noqa: E402
 
 ROW_STYLE = {
     "ac-gan-irl": ("tab:blue", "-", "AC-GAN-IRL"),
@@ -27,6 +27,7 @@ ROW_STYLE = {
     "bc": ("tab:purple", ":", "behaviour cloning (no interactions)"),
 }
 """Colours of the paper's Figure 3 (blue AC-GAN-IRL, red GAN-IRL, green IRL); others their own."""
+BAND_RESAMPLES = 2_000
 SETTING_COLOURS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02")
 
 
@@ -40,13 +41,15 @@ def mean_band(curves: list[list[tuple[float, float]]]) -> tuple[np.ndarray, np.n
         ys = np.array([y for _, y in curve], float)
         index = np.searchsorted(xs, grid, side="right") - 1
         held[i, index >= 0] = ys[index[index >= 0]]
-    n = np.sum(np.isfinite(held), axis=0)  # >= 1: every grid point is some curve's own point
-    mean = np.nanmean(held, axis=0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # ddof = 1 with one value: no band there
-        sd = np.nanstd(held, axis=0, ddof=1)
-    half = np.where(n >= 2, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(n), np.nan)
-    return grid, mean, mean - half, mean + half
+    mean = np.nanmean(held, axis=0)  # every grid point is some curve's own point: never all-NaN
+    low, high = np.full(len(grid), np.nan), np.full(len(grid), np.nan)
+    rng = np.random.default_rng(0)
+    for j in range(len(grid)):
+        values = held[np.isfinite(held[:, j]), j]
+        if len(values) >= 2:
+            means = values[rng.integers(0, len(values), size=(BAND_RESAMPLES, len(values)))].mean(axis=1)
+            low[j], high[j] = np.percentile(means, [2.5, 97.5])
+    return grid, mean, low, high
 
 
 def plot_returns(curves: dict[str, list[list[tuple[float, float]]]], out: Path, title: str,
