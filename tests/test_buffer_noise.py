@@ -41,6 +41,7 @@ def test_resizing_keeps_the_newest_transitions_oldest_first():
     np.testing.assert_array_equal(grown.log_probs[:3], [-2, -3, -4])
     grown.add([5], [5], 5, [6], False)
     np.testing.assert_array_equal(grown.obs[:4, 0], [2, 3, 4, 5])
+    assert buf.resized(3) is buf  # same capacity: slots keep their order, so sampling is unchanged
     shrunk = buf.resized(2)
     assert (shrunk.size, shrunk.cursor) == (2, 0)
     np.testing.assert_array_equal(shrunk.obs[:, 0], [3, 4])

@@ -119,10 +119,19 @@ def test_an_extended_run_trains_as_one_given_the_larger_budget(tmp_path):
     episode boundary of Pendulum-v1's 200 steps, so no episode is cut)."""
     from acganirl.cli import main as cli_main
 
+    from acganirl.bench.keys import config_key, key_of_run_dir
+
     config = tiny("ac-gan-irl", total_steps=2_100)  # IRL phase: 1,200 of 2,100
     run_pipeline(config, tmp_path / "run")
     reference = run_pipeline(config.replace(total_steps=2_700), tmp_path / "reference")
-    assert cli_main(["train", "--resume", str(tmp_path / "run"), "--steps", "2700"]) == 0
+    assert cli_main(["train", "--resume", str(tmp_path / "run"), "--steps", "27OO"]) == 2  # a one-line error
+    # A process killed right after raising both recorded budgets, before the IRL phase's next
+    # checkpoint: its checkpoint still holds the old buffer and says finished. Resuming must go on.
+    Pipeline.resume(tmp_path / "run", total_steps=2_700)
+    learner_config = tmp_path / "run" / "irl" / "config.json"
+    learner_config.write_text(json.dumps({**json.loads(learner_config.read_text()), "total_steps": 1_800}))
+    assert not (tmp_path / "run" / "summary.json").exists()  # no summary of the old budget under the new one
+    assert cli_main(["train", "--resume", str(tmp_path / "run")]) == 0
     extended = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert extended["interactions"] == reference["interactions"] == {"total": 2_700, "generator": 600, "virtual": 300,
                                                                      "irl": 1_800}
@@ -133,6 +142,8 @@ def test_an_extended_run_trains_as_one_given_the_larger_budget(tmp_path):
     for row, ref in zip(rows, reference_rows):
         for key in ("eval_return_mean", "critic_loss", "actor_loss", "reward_loss"):
             assert float(row[key]) == pytest.approx(float(ref[key]), rel=1e-4, abs=1e-6), key
+    assert key_of_run_dir(tmp_path / "run") != config_key(config.replace(total_steps=2_700))  # bench won't reuse it
+    assert key_of_run_dir(tmp_path / "reference") == config_key(config.replace(total_steps=2_700))
     with pytest.raises(UserError, match="cannot shrink"):
         Pipeline.resume(tmp_path / "run", total_steps=2_000)
     run_pipeline(tiny("bc"), tmp_path / "bc")

@@ -139,12 +139,15 @@ def train(argv: list[str]) -> None:
         if arg.split("=", 1)[0] == "--algo" and value not in ALGOS:
             raise UserError(f"unknown algorithm {value!r}: choose one of {', '.join(ALGOS)}")
     if known.resume is not None:
-        budget = argparse.ArgumentParser(add_help=False)
-        budget.add_argument("--steps", "--total-steps", dest="total_steps", type=int)
+        budget = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+        budget.add_argument("--steps", "--total-steps", dest="total_steps")
         extend, rest = budget.parse_known_args(rest)
         if rest:
             raise UserError(f"--resume uses the run's own config (only --steps may raise its budget); drop {' '.join(rest)}")
-        pipeline = Pipeline.resume(known.resume, total_steps=extend.total_steps)
+        if extend.total_steps is not None and not extend.total_steps.isdigit():
+            raise UserError(f"--steps must be a whole number of interactions, got {extend.total_steps!r}")
+        total = int(extend.total_steps) if extend.total_steps is not None else None
+        pipeline = Pipeline.resume(known.resume, total_steps=total)
     else:
         env = {"env_id": known.env_id} if known.env_id else {}
         config = tyro.cli(PipelineConfig, default=preset_config(known.preset, **env), args=rest, prog="acganirl train",

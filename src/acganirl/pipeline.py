@@ -60,9 +60,9 @@ from acganirl.rundir import RunDir, write_json
 Algo = Literal["ac-gan-irl", "gan-irl", "irl", "bc"]
 ALGOS = ("ac-gan-irl", "gan-irl", "irl", "bc")
 VIRTUAL_SEED_OFFSET = 3_000_000
+"""Start seeds of D_vir's episodes: apart from demonstration (2e6) and evaluation (1e6) seeds."""
 EXTENSIONS = "extensions.json"
 """A run directory's record of budget extensions (:meth:`Pipeline.resume`)."""
-"""Start seeds of D_vir's episodes: apart from demonstration (2e6) and evaluation (1e6) seeds."""
 HELDOUT_SHARE = 0.2
 """Share of the episodes of a user's demonstration file held out from training (:func:`demo_split`)."""
 
@@ -203,15 +203,19 @@ class Pipeline:
                 raise UserError("a bc run takes no interactions: there is no budget to extend")
             if total_steps < config.total_steps:
                 raise UserError(f"cannot shrink the run's budget from {config.total_steps} to {total_steps} interactions")
-            result = run.path / "irl" / "result.json"
-            if result.is_file() and json.loads(result.read_text()).get("stopped_early"):
-                raise UserError("the run's IRL phase stopped early (stop_at_expert): there is nothing to extend")
+            irl = RunDir(run.path / "irl")
+            if irl.has_checkpoint() and irl.load_checkpoint().get("stopped_early"):
+                raise UserError("the run's IRL phase stopped early (an evaluation ended it): there is nothing to extend")
+            # In this order, so that a kill at any point leaves a run that resumes: no stale summary
+            # under the new budget, and the record written before the budget it records.
+            (run.path / "summary.json").unlink(missing_ok=True)
             history = json.loads((run.path / EXTENSIONS).read_text()) if (run.path / EXTENSIONS).is_file() else []
-            history.append({"from": config.total_steps, "to": total_steps,
-                            "at": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")})
+            if not history or history[-1]["to"] != total_steps:  # not already recorded by a killed attempt
+                history.append({"from": config.total_steps, "to": total_steps,
+                                "at": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")})
+                write_json(run.path / EXTENSIONS, history)
             config = config.replace(total_steps=total_steps)
             run.write_config(to_dict(config))
-            write_json(run.path / EXTENSIONS, history)
         return cls(config, run_dir, _resume=True, data_dir=data_dir)
 
     # --- phases ---------------------------------------------------------------------------------

@@ -2,15 +2,17 @@
 generator's actor and critic losses per learning rate).
 
 A row's curve is the mean over seeds of each run's latest value at or before each
-interaction count (the union of the runs' evaluation points), with a 95% percentile
-bootstrap band for the mean (seeds resampled with replacement, :data:`BAND_RESAMPLES`
-times, a fixed RNG), drawn where n >= 2 runs have a value. Unlike a t-interval over five
-seeds it stays within the values the runs took (a return band never leaves the task's range).
+interaction count (the union of the runs' evaluation points), with the 2.5-97.5 percentile
+band of a bootstrap of the mean (the runs resampled with replacement, :data:`BAND_RESAMPLES`
+times with a fixed RNG, one draw for the whole curve), drawn where n >= 2 runs have a value.
+Unlike a t-interval over five seeds it stays within the values the runs took (a return band
+never leaves the task's range); with so few seeds it is narrower than a 95% interval would be.
 Critic losses, on a log axis, are averaged as log10 (a geometric mean and its band).
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -42,14 +44,18 @@ def mean_band(curves: list[list[tuple[float, float]]]) -> tuple[np.ndarray, np.n
         index = np.searchsorted(xs, grid, side="right") - 1
         held[i, index >= 0] = ys[index[index >= 0]]
     mean = np.nanmean(held, axis=0)  # every grid point is some curve's own point: never all-NaN
-    low, high = np.full(len(grid), np.nan), np.full(len(grid), np.nan)
+    # Resample whole runs (one draw of seeds for every grid point), each resample's mean over the
+    # runs it drew that have a value there.
     rng = np.random.default_rng(0)
-    for j in range(len(grid)):
-        values = held[np.isfinite(held[:, j]), j]
-        if len(values) >= 2:
-            means = values[rng.integers(0, len(values), size=(BAND_RESAMPLES, len(values)))].mean(axis=1)
-            low[j], high[j] = np.percentile(means, [2.5, 97.5])
-    return grid, mean, low, high
+    drawn = held[rng.integers(0, len(curves), size=(BAND_RESAMPLES, len(curves)))]  # (R, n, G)
+    present = np.isfinite(drawn)
+    counts = present.sum(axis=1)
+    means = np.where(counts > 0, np.where(present, drawn, 0.0).sum(axis=1) / np.maximum(counts, 1), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a column no resample has a value in
+        low, high = np.nanpercentile(means, [2.5, 97.5], axis=0)
+    enough = np.sum(np.isfinite(held), axis=0) >= 2
+    return grid, mean, np.where(enough, low, np.nan), np.where(enough, high, np.nan)
 
 
 def plot_returns(curves: dict[str, list[list[tuple[float, float]]]], out: Path, title: str,

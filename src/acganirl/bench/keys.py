@@ -16,7 +16,7 @@ import re
 from pathlib import Path
 
 from acganirl.config import from_dict, to_dict
-from acganirl.pipeline import PipelineConfig
+from acganirl.pipeline import EXTENSIONS, PipelineConfig
 
 KEY_IGNORED = ("progress", "checkpoint_every")
 """Fields left out of the key: a progress bar, and checkpoints (a resumed run repeats an uninterrupted one)."""
@@ -45,10 +45,19 @@ def run_name(config: PipelineConfig, key: str) -> str:
 
 def key_of_run_dir(path: Path) -> str | None:
     """The key of a pipeline run directory's ``config.json`` (read through the current config class,
-    so fields added since it was written take their defaults); None if it is not a pipeline run."""
+    so fields added since it was written take their defaults); None if it is not a pipeline run.
+
+    A run whose budget was raised (``train --resume DIR --steps N``, its ``extensions.json``) gets
+    a key of its own, so a suite never takes it for a run given N from the start: the two match
+    only when the old budget ended on an episode boundary and on the evaluation grid."""
     try:
         data = json.loads((path / "config.json").read_text())
-        return config_key(from_dict(PipelineConfig, data))
+        key = config_key(from_dict(PipelineConfig, data))
+        extensions = path / EXTENSIONS
+        if extensions.is_file():
+            history = json.dumps(json.loads(extensions.read_text()), sort_keys=True)
+            key = hashlib.sha256(f"{key}+extended:{history}".encode()).hexdigest()
+        return key
     except (OSError, ValueError, TypeError, AttributeError):
         return None
 

@@ -162,8 +162,8 @@ def comparison_section(suite: Suite, env_id: str, setting: str, outcomes: list[O
     parts = [title, "", caption, "", markdown_table(table, header_cells)]
     if any(c for runs in curves.values() for c in runs):
         figure = out / "figures" / f"returns-{_slug(env_id)}-{_slug(setting)}.png"
-        plot_returns(curves, figure, f"{env_id} ({setting}): mean over seeds, 95% bootstrap band of the mean", expert,
-                     float(np.mean(starts)) if starts else None)
+        title = f"{env_id} ({setting}): mean over seeds, 2.5-97.5% bootstrap band of the mean"
+        plot_returns(curves, figure, title, expert, float(np.mean(starts)) if starts else None)
         parts += ["", f"![Figure 3 left, {env_id}](figures/{figure.name})"]
     return "\n".join(parts)
 
@@ -258,7 +258,8 @@ def learning_rate_section(suite: Suite, outcomes: list[Outcome], settings: list[
                           _failed_cell(runs)])
         if any(panels["return"].values()):
             figure = out / "figures" / f"losses-{_slug(env_id)}.png"
-            plot_losses(panels, figure, f"{env_id}: AC-GAN-IRL's generator per setting (mean over seeds, 95% bootstrap band)")
+            plot_losses(panels, figure,
+                        f"{env_id}: AC-GAN-IRL's generator per setting (mean over seeds, 2.5-97.5% bootstrap band)")
             figures.append(f"![Figure 3 middle and right, {env_id}](figures/{figure.name})")
     header_cells = ["env", "setting", "finished", "convergence: interactions to 90% of final return",
                     "generator's final return", "stability: actor loss std", "stability: critic loss std",

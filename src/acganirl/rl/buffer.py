@@ -69,7 +69,10 @@ class ReplayBuffer:
         }
 
     def resized(self, capacity: int) -> "ReplayBuffer":
-        """A buffer of ``capacity`` holding the newest ``min(size, capacity)`` transitions, oldest first."""
+        """A buffer of ``capacity`` holding the newest ``min(size, capacity)`` transitions, oldest first
+        (this buffer itself when its capacity is already ``capacity``: slots keep their order)."""
+        if capacity == self.capacity:
+            return self
         order = (self.cursor - self.size + np.arange(self.size)) % self.capacity  # oldest to newest
         keep = order[max(0, self.size - capacity):]
         out = ReplayBuffer(capacity, self.obs.shape[1], self.actions.shape[1])

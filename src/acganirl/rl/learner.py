@@ -189,21 +189,24 @@ class Learner:
         Nothing else in the loop reads the budget, so the extended run trains as a run given
         ``total_steps`` from the start does, with two exceptions: when the old budget ended
         mid-episode the continuation starts a new episode (as every resume does), and when it
-        was not a multiple of ``eval_every`` its final evaluation stays in the record.
+        was not a multiple of ``eval_every`` its final evaluation stays in the record (and
+        counts for metric 1).
         """
         old = self.config.total_steps
         if total_steps < old:
             raise UserError(f"cannot shrink a run's budget from {old} to {total_steps} interactions")
-        if total_steps == old:
-            return
-        if self.stopped_early:
+        if total_steps > old and self.stopped_early:
             raise UserError(f"the run stopped early at {self.t} of {old} steps (an evaluation ended it): "
                             "there is nothing to extend")
-        self.config = self.config.replace(total_steps=total_steps)
-        self.buffer = self.buffer.resized(min(self.config.buffer_size, total_steps))
-        self.finished = False
-        if self.run_dir is not None:
-            self.run_dir.write_config(to_dict(self.config))
+        if total_steps > old:
+            self.config = self.config.replace(total_steps=total_steps)
+            if self.run_dir is not None:
+                self.run_dir.write_config(to_dict(self.config))
+        # Also when the budget was raised by a process killed before its next checkpoint: the
+        # checkpoint then holds the old buffer and ``finished``, the config the new budget.
+        self.buffer = self.buffer.resized(min(self.config.buffer_size, self.config.total_steps))
+        if not self.stopped_early:
+            self.finished = self.finished and self.t >= self.config.total_steps
 
     # --- policy ------------------------------------------------------------------------------
     def policy(self) -> HostActor:
