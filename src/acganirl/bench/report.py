@@ -162,7 +162,7 @@ def comparison_section(suite: Suite, env_id: str, setting: str, outcomes: list[O
     parts = [title, "", caption, "", markdown_table(table, header_cells)]
     if any(c for runs in curves.values() for c in runs):
         figure = out / "figures" / f"returns-{_slug(env_id)}-{_slug(setting)}.png"
-        title = f"{env_id} ({setting}): mean over seeds, 2.5-97.5% bootstrap band of the mean"
+        title = f"{env_id} ({setting})\nmean over seeds, 2.5-97.5% bootstrap band of the mean"
         plot_returns(curves, figure, title, expert, float(np.mean(starts)) if starts else None)
         parts += ["", f"![Figure 3 left, {env_id}](figures/{figure.name})"]
     return "\n".join(parts)
