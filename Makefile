@@ -17,11 +17,13 @@ install: $(BIN)/acganirl
 demo: install
 	$(BIN)/acganirl demo
 
+# The quick tier: exact math, invariants, bad input, resume and short smoke runs, on 2 workers.
 test: install
-	$(BIN)/pytest -m "not slow" -q
+	$(BIN)/pytest -q -n 2 -m "not slow and not bench and not ray"
 
-test-all: install
-	$(BIN)/pytest -q
+# Every tier: the quick one, then learning runs (slow), bench suites (bench) and Ray clusters (ray).
+test-all: test
+	$(BIN)/pytest -q -n 2 --dist loadfile -m "slow or bench or ray"
 
 .venv-sb3/bin/python: benchmarks/requirements-sb3.txt
 	$(PYTHON) -m venv .venv-sb3

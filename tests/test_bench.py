@@ -107,6 +107,7 @@ def smoke(tmp_path_factory):
     return root, report, time.perf_counter() - started
 
 
+@pytest.mark.bench
 def test_smoke_suite_local_runs_every_run_and_writes_the_report(smoke):
     root, report, _ = smoke
     out = root / "out"
@@ -133,6 +134,7 @@ def test_smoke_suite_local_runs_every_run_and_writes_the_report(smoke):
         assert (out / "runs" / Path(r["run_dir"]).name / "summary.json").is_file()
 
 
+@pytest.mark.bench
 def test_a_second_invocation_makes_no_new_run(smoke, capsys):
     root, _, _ = smoke
     store = root / "store"
@@ -143,6 +145,7 @@ def test_a_second_invocation_makes_no_new_run(smoke, capsys):
     assert read_csv(root / "out-again" / "runs.csv") == read_csv(root / "out" / "runs.csv")
 
 
+@pytest.mark.bench
 def test_report_only_lists_failed_unfinished_and_unreadable_runs_in_the_sample_quality_section(smoke, tmp_path):
     """A store (links to the smoke runs) where one run failed, one did not run and one lost its D_vir."""
     root, _, _ = smoke
@@ -179,6 +182,7 @@ def test_report_only_lists_failed_unfinished_and_unreadable_runs_in_the_sample_q
     assert rows["lr=3e-4", "gan-irl s1"]["error"].count("\n") == 0 and not rows["lr=3e-4", "gan-irl s1"]["mmd2"]
 
 
+@pytest.mark.bench
 def test_a_different_setting_makes_one_new_run(smoke):
     root, _, _ = smoke
     store = root / "store"
@@ -191,6 +195,8 @@ def test_a_different_setting_makes_one_new_run(smoke):
     assert_every_run_has_a_row(suite, root / "out-variant")
 
 
+@pytest.mark.bench
+@pytest.mark.ray
 def test_smoke_suite_on_a_local_ray_cluster(smoke):
     """The command starts a local Ray; three runs are made again as Ray tasks, the rest reused."""
     root, _, _ = smoke
@@ -245,6 +251,7 @@ def ray_cluster():
     process.wait()
 
 
+@pytest.mark.ray
 def test_ray_cluster_by_address(ray_cluster, tmp_path):
     suite = dataclasses.replace(SMOKE, name="smoke-bc", algos=("bc",), settings=SMOKE.settings[:1])
     run_suite(suite, tmp_path / "out", store=tmp_path / "store", runner="ray", address=ray_cluster)
@@ -258,7 +265,7 @@ def test_ray_cluster_by_address(ray_cluster, tmp_path):
 
 def test_a_ray_task_that_cannot_see_the_store_works_on_a_copy_sent_back(tmp_path):
     from acganirl.bench.ray_runner import pack, ray_attempt, unpack
-    from acganirl.bench.runner import replace_dir
+    from acganirl.bench.jobs import replace_dir
 
     spec = next(s for s in expand(SMOKE) if s.algo == "bc")
     result = ray_attempt(dataclasses.asdict(spec.config), str(tmp_path / "store" / spec.name),
@@ -270,6 +277,7 @@ def test_a_ray_task_that_cannot_see_the_store_works_on_a_copy_sent_back(tmp_path
     assert unpack(pack(target), tmp_path / "again").name == spec.name
 
 
+@pytest.mark.bench
 def test_a_killed_run_resumes_with_its_counter(tmp_path):
     """SIGKILL the bench and its worker after the run's first checkpoint; the next invocation continues from it."""
     suite_file = tmp_path / "suite.json"

@@ -38,6 +38,7 @@ def check_reaches(summary: dict, threshold: float) -> None:
         summary["interactions"].get("generator", 0) + summary["interactions"].get("virtual", 0)), summary
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ac-gan-irl", "gan-irl", "irl"])
 def test_irl_algorithms_reach_950_on_inverted_pendulum(algo, tmp_path):
     summary = run_pipeline(config(algo, "InvertedPendulum-v5"), tmp_path / "run")

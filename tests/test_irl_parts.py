@@ -7,10 +7,10 @@ from acganirl.adversarial.gan import GANConfig, NoiseGAN
 from acganirl.bc import BCConfig, train_bc
 from acganirl.config import TrainConfig
 from acganirl.envs import EVAL_SEED_OFFSET, evaluate, make_env
-from acganirl.experts import shipped
 from acganirl.irl.reward import MaxEntConfig, MaxEntReward
 from acganirl.pairs import PairScaler
 from acganirl.rl.learner import Learner
+from acganirl.shipped_data import shipped
 
 
 def test_buffer_stores_the_behaviour_policys_log_density():
@@ -29,11 +29,6 @@ def test_buffer_stores_the_behaviour_policys_log_density():
     assert b.log_probs[300:700].std() > 0
 
 
-class FakeLearner:
-    def __init__(self, buffer):
-        self.buffer = buffer
-
-
 def test_maxent_update_raises_expert_reward_over_samples_and_mixes_virtual_pairs():
     from acganirl.rl.buffer import ReplayBuffer
 
@@ -47,9 +42,9 @@ def test_maxent_update_raises_expert_reward_over_samples_and_mixes_virtual_pairs
     buffer = ReplayBuffer(1000, 2, 1)
     for _ in range(1000):  # uniform random behaviour: log-density log(1/2) of a in [-1, 1]
         buffer.add(rng.normal(-1.0, 0.5, 2), rng.uniform(-1, 1, 1), 0.0, np.zeros(2), False, np.log(0.5))
-    before = reward.update(FakeLearner(buffer))
+    before = reward.update(buffer)
     for _ in range(5):
-        after = reward.update(FakeLearner(buffer))
+        after = reward.update(buffer)
     assert after["reward_expert_mean"] - after["reward_sample_mean"] > before["reward_expert_mean"] - before["reward_sample_mean"]
     assert 1.0 <= after["reward_ess"] <= 64
     r_expert = reward.reward_fn(reward.params, expert["obs"][:50], expert["actions"][:50], None)
@@ -68,15 +63,16 @@ def test_discriminator_objective_scores_demonstrations_under_the_current_policy(
     reward = MaxEntReward(MaxEntConfig(hidden=(16,), batch_size=8, steps_per_update=2, objective="discriminator"),
                           expert, scaler, seed=0)
     batch = reward.expert_batch(2)
-    np.testing.assert_allclose(reward.expert_log_probs(learner, batch), -np.log(4.0), rtol=1e-6)  # uniform on [-2, 2]
+    uniform = reward.expert_log_probs(learner.behaviour_log_prob, batch)
+    np.testing.assert_allclose(uniform, -np.log(4.0), rtol=1e-6)  # uniform on [-2, 2]
     while learner.t < 400:
         learner.step()
     sigma = 0.2 * learner.agent.half_range
     mean = learner.policy()(batch["raw_obs"].reshape(-1, 3)).reshape(2, 8, 1)
     z = (batch["raw_actions"] - mean) / sigma
     hand = -0.5 * z[..., 0] ** 2 - np.log(sigma[0]) - 0.5 * np.log(2 * np.pi)
-    np.testing.assert_allclose(reward.expert_log_probs(learner, batch), hand, rtol=1e-5)
-    metrics = reward.update(learner)
+    np.testing.assert_allclose(reward.expert_log_probs(learner.behaviour_log_prob, batch), hand, rtol=1e-5)
+    metrics = reward.update(learner.buffer, learner.behaviour_log_prob)
     assert np.isfinite(metrics["reward_loss"]) and metrics["reward_loss"] > 0  # a cross-entropy
 
 

@@ -1,7 +1,11 @@
-"""Learning tests with real thresholds on cheap tasks (the issue's acceptance bars)."""
+"""Learning tests with real thresholds on cheap tasks: the ``slow`` tier (``make test-all``)."""
+
+import pytest
 
 from acganirl.config import AgentConfig, TrainConfig
 from acganirl.rl.learner import Learner
+
+pytestmark = pytest.mark.slow
 
 
 def test_ddpg_learns_pendulum():

@@ -185,7 +185,7 @@ def assert_one_line_error(proc, message):
 def test_train_rejects_bad_input_in_one_line(tmp_path):
     assert_one_line_error(run_cli("train", "--algo", "gail"), "unknown algorithm 'gail'")
     assert_one_line_error(run_cli("train", "--preset", "fast"), "unknown preset 'fast'")
-    assert_one_line_error(run_cli("train", "--env", "Hopper-v5", "--demos", "data/demos/Pendulum-v1.npz",
+    assert_one_line_error(run_cli("train", "--env", "Hopper-v5", "--demos", "src/acganirl/data/demos/Pendulum-v1.npz",
                                   "--run-dir", str(tmp_path / "r")), "are for Pendulum-v1, not Hopper-v5")
     assert not (tmp_path / "r").exists()
     assert_one_line_error(run_cli("train", "--env", "NoSuchEnv-v0", "--run-dir", str(tmp_path / "r")),

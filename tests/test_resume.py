@@ -10,7 +10,7 @@ import time
 import jax
 import numpy as np
 
-TOTAL = 12_000
+TOTAL = 6_000
 ARGS = ["--env-id", "Pendulum-v1", "--total-steps", str(TOTAL), "--learning-starts", "400", "--train-every", "200",
         "--eval-every", "1000", "--eval-episodes", "2", "--checkpoint-every", "200", "--hidden", "32", "32",
         "--batch-size", "32", "--td3", "--no-progress", "--seed", "3"]

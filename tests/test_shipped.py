@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from acganirl.envs import EVAL_SEED_OFFSET, evaluate, make_env
-from acganirl.experts import DEFAULT_DATA_DIR, EXPERT_RECIPES, N_DEMOS, N_HELDOUT, load_expert, sha256, shipped
+from acganirl.experts import EXPERT_RECIPES, N_DEMOS, N_HELDOUT
+from acganirl.shipped_data import DEFAULT_DATA_DIR, load_expert, manifest_path, sha256, shipped
 
-MANIFEST = json.loads((DEFAULT_DATA_DIR / "demos" / "manifest.json").read_text())
+MANIFEST = json.loads(manifest_path().read_text())
 REQUIRED = ["InvertedPendulum-v5", "Hopper-v5", "HalfCheetah-v5", "Pendulum-v1", "Hopper-v5-strong", "HalfCheetah-v5-strong"]
 
 
@@ -39,9 +40,9 @@ def test_inverted_pendulum_expert_balances():
     assert ev.mean >= 950
 
 
-def test_shipped_command_prints_the_table():
+def test_shipped_command_prints_the_table(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "acganirl", "shipped", "--episodes", "2"], capture_output=True,
-                          text=True, timeout=300)
+                          text=True, timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     for name in REQUIRED:
         assert f"| {name} " in proc.stdout

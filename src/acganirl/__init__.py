@@ -1,18 +1,29 @@
-"""acganirl: generative adversarial inverse RL with a DDPG actor-critic generator (AC-GAN-IRL)."""
+"""acganirl: generative adversarial inverse RL with a DDPG actor-critic generator (AC-GAN-IRL).
 
-from acganirl.config import AgentConfig, TrainConfig
-from acganirl.demos import Demonstrations, from_episodes, load_demos
-from acganirl.envs import InteractionCounter, evaluate, make_env
-from acganirl.errors import UserError
-from acganirl.pipeline import Pipeline, PipelineConfig, resume_pipeline, run_pipeline
-from acganirl.reward_export import LearnedReward, LearnedRewardWrapper, load_reward
-from acganirl.rl import DDPG, Learner
+``from acganirl import PipelineConfig, run_pipeline, ...`` imports each name's module on first
+use, so that ``import acganirl.<module>`` of a module that needs no JAX (the algorithm table,
+the run summary, the command line's argument parsing) does not load JAX through this package.
+"""
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "AgentConfig", "TrainConfig", "Demonstrations", "from_episodes", "load_demos",
-    "InteractionCounter", "evaluate", "make_env", "UserError", "DDPG", "Learner", "__version__",
-    "Pipeline", "PipelineConfig", "run_pipeline", "resume_pipeline", "LearnedReward", "LearnedRewardWrapper",
-    "load_reward",
-]
+_EXPORTS = {
+    "AgentConfig": "config", "TrainConfig": "config",
+    "Demonstrations": "demos", "from_episodes": "demos", "load_demos": "demos",
+    "InteractionCounter": "envs", "evaluate": "envs", "make_env": "envs",
+    "UserError": "errors",
+    "DDPG": "rl", "Learner": "rl",
+    "Pipeline": "pipeline", "run_pipeline": "pipeline", "resume_pipeline": "pipeline",
+    "PipelineConfig": "pipeline_config",
+    "RunSummary": "summary",
+    "LearnedReward": "reward_export", "LearnedRewardWrapper": "reward_export", "load_reward": "reward_export",
+}
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'acganirl' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f"acganirl.{_EXPORTS[name]}"), name)

@@ -7,32 +7,16 @@ trained by Adam on the mean squared error to the expert's actions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
 
+from acganirl.config import BCConfig
 from acganirl.nets import Actor
+from acganirl.optim import apply_gradients
 from acganirl.pairs import PairScaler, sample_rows
 from acganirl.rl.policy import HostActor
-
-
-@dataclass(frozen=True)
-class BCConfig:
-    """Behaviour cloning's regression."""
-
-    hidden: tuple[int, ...] = (256, 256)
-    """Widths of the actor's ReLU layers (as the RL actor's)."""
-    lr: float = 1e-3
-    """Adam learning rate."""
-    batch_size: int = 256
-    """Pairs per step."""
-    steps: int = 10_000
-    """Adam steps."""
-    weight_decay: float = 1e-4
-    """AdamW weight decay, against fitting 32 episodes too closely."""
 
 
 def train_bc(config: BCConfig, demos: dict[str, np.ndarray], scaler: PairScaler, low, high, seed: int,
@@ -54,8 +38,7 @@ def train_bc(config: BCConfig, demos: dict[str, np.ndarray], scaler: PairScaler,
         def step(carry, batch):
             params, opt_state = carry
             loss, grads = jax.value_and_grad(loss_fn)(params, batch)
-            updates, opt_state = tx.update(grads, opt_state, params)
-            return (optax.apply_updates(params, updates), opt_state), loss
+            return apply_gradients(tx, params, opt_state, grads), loss
 
         (params, opt_state), losses = jax.lax.scan(step, (params, opt_state), batches)
         return params, opt_state, losses.mean()

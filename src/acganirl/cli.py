@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import tyro
 from tyro.conf import Positional
@@ -17,9 +17,11 @@ from tyro.conf import Positional
 from acganirl.bench.command import bench
 from acganirl.config import TrainConfig
 from acganirl.errors import UserError
-from acganirl.pipeline import PipelineConfig
 
-DATA_DIR_HELP = "folder with demos/ and experts/ (default: the repository's data/)"
+if TYPE_CHECKING:
+    from acganirl.summary import RunSummary
+
+DATA_DIR_HELP = "folder with demos/ and experts/ (default: the data/ folder of the installed acganirl package)"
 
 
 def demo(run_dir: Path = Path("runs/demo"), steps: int = 40_000, seed: int = 0) -> None:
@@ -32,18 +34,24 @@ def demo(run_dir: Path = Path("runs/demo"), steps: int = 40_000, seed: int = 0) 
     """
     from acganirl.pipeline import Pipeline
     from acganirl.presets import preset_config
+    from acganirl.run_files import LEARNING_CURVE
 
     config = preset_config("tuned", algo="ac-gan-irl", env_id="InvertedPendulum-v5", seed=seed, total_steps=steps,
                            generator_steps=15_000, virtual_steps=2_000)
     pipeline = Pipeline(config, run_dir, overwrite=True)
-    summary = pipeline.run()
+    summary = pipeline.train()
     print(format_summary(summary, pipeline.run_dir.path))
-    print(f"  learning curve: {pipeline.run_dir.path / 'learning_curve.png'}")
+    print(f"  learning curve: {pipeline.run_dir.path / LEARNING_CURVE}")
 
 
 def shipped_sets(episodes: int = 5, data_dir: Path | None = None) -> None:
-    """Evaluate the shipped InvertedPendulum-v5 expert and print the table of every shipped expert and demonstration set."""
-    from acganirl.experts import DEFAULT_DATA_DIR
+    """Evaluate the shipped InvertedPendulum-v5 expert and print the table of every shipped expert and demonstration set.
+
+    Args:
+        episodes: evaluation episodes of the InvertedPendulum-v5 expert.
+        data_dir: folder with demos/ and experts/ (default: the data/ folder of the installed acganirl package).
+    """
+    from acganirl.shipped_data import DEFAULT_DATA_DIR
     from acganirl.tables import shipped_table
 
     data_dir = data_dir or DEFAULT_DATA_DIR
@@ -68,13 +76,15 @@ def expert(
         seed: seed of training and of the demonstration episodes.
         target: target mean demonstration return for an env without a recipe (accepted when the mean reaches it).
         max_steps: interaction budget (default: the recipe's).
-        data_dir: where demos/, experts/ and the manifest go (default: the repository's data/).
+        data_dir: where demos/, experts/ and the manifest go (default: the data/ folder of the installed acganirl
+            package, which in an editable install is the checkout's src/acganirl/data).
         run_dir: the training run's directory (default: runs/expert-ENV-sSEED).
         resume: continue the run in run_dir from its checkpoint.
         progress: show a progress bar.
         level: capture only these levels ("paper", "strong"); default: every level of the env's recipe.
     """
-    from acganirl.experts import DEFAULT_DATA_DIR, train_expert
+    from acganirl.experts import train_expert
+    from acganirl.shipped_data import DEFAULT_DATA_DIR
 
     run_dir = run_dir or Path("runs") / f"expert-{env}-s{seed}"
     entries = train_expert(env, seed=seed, target=target, data_dir=data_dir or DEFAULT_DATA_DIR,
@@ -125,7 +135,8 @@ def train(argv: list[str]) -> None:
     """The train command. The preset is read first: it supplies the defaults of every other flag."""
     import argparse
 
-    from acganirl.pipeline import ALGOS, Pipeline
+    from acganirl.algorithms import ALGOS
+    from acganirl.pipeline_config import PipelineConfig
     from acganirl.presets import preset_config
 
     pre = argparse.ArgumentParser(add_help=False)
@@ -147,35 +158,41 @@ def train(argv: list[str]) -> None:
         if extend.total_steps is not None and not extend.total_steps.isdigit():
             raise UserError(f"--steps must be a whole number of interactions, got {extend.total_steps!r}")
         total = int(extend.total_steps) if extend.total_steps is not None else None
+        from acganirl.pipeline import Pipeline  # the phases load JAX: only once the flags parsed
+
         pipeline = Pipeline.resume(known.resume, total_steps=total)
     else:
         env = {"env_id": known.env_id} if known.env_id else {}
         config = tyro.cli(PipelineConfig, default=preset_config(known.preset, **env), args=rest, prog="acganirl train",
                           description=TRAIN_USAGE)
+        from acganirl.pipeline import Pipeline
+
         pipeline = Pipeline(config, known.run_dir or Path("runs") / f"{config.algo}-{config.env_id}-s{config.seed}")
-    summary = pipeline.run()
+    summary = pipeline.train()
     print(format_summary(summary, pipeline.run_dir.path))
 
 
-def format_summary(summary: dict, run_dir: Path) -> str:
+def format_summary(summary: RunSummary, run_dir: Path) -> str:
     """Metric 1 and metric 2 of a run, in plain words."""
-    p = summary["policy"]
-    n = summary["interactions"]
-    lines = [f"{summary['algo']} on {summary['env_id']} (seed {summary['seed']}): {n['total']} interactions "
-             f"({', '.join(f'{k} {v}' for k, v in n.items() if k != 'total')}), {summary['wall_time_s']:.0f} s"]
-    target = f"expert return {summary['expert_return']:.1f}"
-    if summary["algo"] == "bc":
-        lines.append(f"  behaviour cloning: return {p['final_return']:.1f} ({target}; no interactions)")
+    from acganirl.summary import CloneResult
+
+    p = summary.policy
+    phases = ", ".join(f"{phase} {n}" for phase, n in summary.phase_interactions.items())
+    lines = [f"{summary.algo} on {summary.env_id} (seed {summary.seed}): {summary.total_interactions} interactions "
+             f"({phases}), {summary.wall_time_s:.0f} s"]
+    target = f"expert return {summary.expert_return:.1f}"
+    if isinstance(p, CloneResult):
+        lines.append(f"  behaviour cloning: return {p.final_return:.1f} ({target}; no interactions)")
     else:
-        m1 = (f"{p['interactions_to_expert']} interactions ({p['interactions_to_expert_irl_phase']} in the IRL phase)"
-              if p["reached_expert"] else f"not reached within {summary['budget']}")
+        m1 = (f"{p.interactions_to_expert} interactions ({p.interactions_to_expert_irl_phase} in the IRL phase)"
+              if p.reached_expert else f"not reached within {summary.budget}")
         lines.append(f"  metric 1, interactions until pi_k reaches the {target}: {m1} "
-                     f"(evaluated every {summary['eval_every']})")
-        lines.append(f"  metric 2, pi_k's evaluation return: final {p['final_return']:.1f}, best {p['best_return']:.1f}")
-        if "generator" in summary:
-            g = summary["generator"]
-            gm1 = f"{g['interactions_to_expert']}" if g["reached_expert"] else "not reached"
-            lines.append(f"  generator's actor alone: metric 1 {gm1}, final {g['final_return']:.1f}, best {g['best_return']:.1f}")
+                     f"(evaluated every {summary.eval_every})")
+        lines.append(f"  metric 2, pi_k's evaluation return: final {p.final_return:.1f}, best {p.best_return:.1f}")
+        if summary.generator is not None:
+            g = summary.generator
+            gm1 = f"{g.interactions_to_expert}" if g.reached_expert else "not reached"
+            lines.append(f"  generator's actor alone: metric 1 {gm1}, final {g.final_return:.1f}, best {g.best_return:.1f}")
     lines.append(f"  run directory: {run_dir}")
     return "\n".join(lines)
 
@@ -221,7 +238,7 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
 def evaluate(expert_file: Positional[Path], episodes: int = 10, seed: int = 0) -> None:
     """Evaluate a saved expert file deterministically on its environment (not counted as interactions)."""
     from acganirl.envs import EVAL_SEED_OFFSET, evaluate as run_evaluation, make_env
-    from acganirl.experts import load_expert
+    from acganirl.shipped_data import load_expert
 
     policy, meta = load_expert(expert_file)
     ev = run_evaluation(policy, make_env(meta["env_id"]), episodes, seed + EVAL_SEED_OFFSET)
@@ -315,9 +332,9 @@ def samples(
         permutations: permutations of the MMD test (its smallest p-value is 1 / (1 + permutations)).
         max_pairs: pairs drawn from each set when it holds more.
         seed: seed of the draws, the permutations and the classifier.
-        data_dir: folder with the shipped demos/ (default: the repository's data/).
+        data_dir: folder with the shipped demos/ (default: the data/ folder of the installed acganirl package).
     """
-    from acganirl.experts import DEFAULT_DATA_DIR
+    from acganirl.shipped_data import DEFAULT_DATA_DIR
     from acganirl.sample_quality import load_run_sets, sample_rows, write_report
     from acganirl.sample_quality.report import markdown
 

@@ -1,6 +1,8 @@
-"""Frozen configuration dataclasses, one docstring per field.
+"""Frozen configuration dataclasses, one docstring per field: the actor-critic and its run, and the
+pipeline's phases (the discriminators, the noise GAN, r_phi, behaviour cloning).
 
-Anything that changes an array shape (widths, batch size, number of critics,
+They import nothing of JAX, so a config can be built, checked and parsed from the command
+line without loading the learner. Anything that changes an array shape (widths, batch size, number of critics,
 updates per call) is static for ``jax.jit``; changing it compiles a new update.
 """
 
@@ -94,6 +96,118 @@ class TrainConfig:
     def replace(self, **changes) -> "TrainConfig":
         return dataclasses.replace(self, **changes)
 
+
+
+RewardForm = Literal["gail", "airl", "gan"]
+"""How the AC generator's reward follows from D's logit l (:func:`~acganirl.adversarial.discriminator.reward_from_logits`)."""
+
+
+@dataclass(frozen=True)
+class DiscriminatorConfig:
+    """The discriminator and its optimiser."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    """Widths of the LeakyReLU layers (the paper uses two)."""
+    lr: float = 3e-4
+    """Adam learning rate."""
+    beta1: float = 0.9
+    """Adam's first-moment decay (GANs commonly use 0.5)."""
+    batch_size: int = 256
+    """Expert pairs and generated pairs per step (each)."""
+    grad_penalty: float = 10.0
+    """Weight of the gradient penalty E[(|grad_x l(x)| - 1)^2] on random interpolates of
+    expert and generated pairs (Gulrajani et al. 2017, used by off-policy adversarial
+    imitation, Kostrikov et al. 2019): it keeps D smooth, so its reward stays informative
+    once D separates the two sets. 0 turns it off."""
+
+
+@dataclass(frozen=True)
+class GeneratorRewardConfig:
+    """The discriminator that trains the AC generator, and the reward it gives."""
+
+    discriminator: DiscriminatorConfig = DiscriminatorConfig()
+    """Network and optimiser of D."""
+    steps_per_update: int = 100
+    """D's Adam steps before each policy update call (with the default ``train_every = 1000``: one D step per 10 policy steps)."""
+    reward_form: RewardForm = "gail"
+    """How r(s, a) follows from D's logit l: gail = softplus(l), airl = l, gan = -softplus(-l)."""
+
+
+@dataclass(frozen=True)
+class GANConfig:
+    """The noise GAN of the GAN-IRL baseline."""
+
+    noise_dim: int = 16
+    """Size of z."""
+    hidden: tuple[int, ...] = (256, 256)
+    """Widths of the generator's ReLU layers."""
+    generator_lr: float = 2e-4
+    """Adam learning rate of G (beta1 = 0.5, the usual GAN setting)."""
+    discriminator: DiscriminatorConfig = DiscriminatorConfig(lr=2e-4, beta1=0.5, grad_penalty=0.0)
+    """D: the AC generator's architecture, without the gradient penalty, with which the noise generator
+    collapsed onto a narrow mode (BENCHMARKS.md, "Measurements behind the defaults")."""
+    steps: int = 10_000
+    """Alternating D and G steps."""
+    saturating: bool = False
+    """Use eq. 7's saturating generator loss instead of the non-saturating one."""
+
+
+@dataclass(frozen=True)
+class MaxEntConfig:
+    """The reward network r_phi and its MaxEnt IRL updates (:mod:`acganirl.irl.reward`)."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    """Widths of the reward network's ReLU layers."""
+    output: Literal["softplus", "linear"] = "softplus"
+    """softplus: r_phi >= 0 (a survival bias on terminating tasks); linear: unbounded."""
+    state_only: bool = False
+    """Reward on s alone instead of (s, a)."""
+    lr: float = 3e-4
+    """Adam learning rate of r_phi."""
+    batch_size: int = 256
+    """Expert pairs (real plus virtual) and sampled pairs per step, each."""
+    steps_per_update: int = 10
+    """Reward steps per policy update call: with ``train_every = 1000`` policy steps per call, 100 policy
+    steps per reward step ("lazy" policy optimisation: the policy never fully re-solves the MDP)."""
+    l2: float = 1e-3
+    """Penalty on mean(r^2) over both batches."""
+    grad_penalty: float = 0.0
+    """Weight of E[(|grad_x r(x)| - 1)^2] on interpolates of expert and sampled pairs (as D's); 0 turns it off.
+    Without it, once the policy's samples and the demonstrations stop overlapping, r_phi can grow without
+    bound on the expert pairs; with it, r_phi may fail to separate them at all. Off by default; the tuned
+    HalfCheetah-v5 preset pairs weight 10 with the ``logistic`` objective (BENCHMARKS.md, "Measurements
+    behind the defaults")."""
+    objective: Literal["importance", "discriminator", "logistic"] = "importance"
+    """importance: eq. 24's softmax weights over sampled pairs; discriminator: the binary cross-entropy of
+    sigmoid(r - log q), eq. 24 under the mixture proposal (p_phi + q) / 2 (:mod:`acganirl.irl.reward`); logistic:
+    the cross-entropy of sigmoid(r) with no density, so r learns log d_E(s, a) / d_pi(s, a) (the adversarial
+    imitation reward; not an estimator of eq. 22)."""
+    warmup_steps: int = 1000
+    """With ``warm_start`` (ac-gan-irl): r_phi's steps against the generator's replay before pi_k's first step."""
+    mix_ratio: float = 1.0
+    """Virtual expert pairs per real one in each expert batch (0: real only)."""
+    sample_window: int | None = None
+    """Sampled pairs come from this many most recent transitions of the policy's buffer (recent policies);
+    None: the whole buffer. Over the whole buffer, the early uniform-action samples (log-density
+    -sum log(high - low)) outweigh the Gaussian policy's by a factor that grows with the action dimension,
+    so in high dimensions the reward is pushed down mostly where the policy no longer goes. The default is
+    the setting the learning tests validate."""
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    """Behaviour cloning's regression."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    """Widths of the actor's ReLU layers (as the RL actor's)."""
+    lr: float = 1e-3
+    """Adam learning rate."""
+    batch_size: int = 256
+    """Pairs per step."""
+    steps: int = 10_000
+    """Adam steps."""
+    weight_decay: float = 1e-4
+    """AdamW weight decay, against fitting 32 episodes too closely."""
 
 def to_dict(config) -> dict:
     """A JSON-ready dict of a (nested) config dataclass."""

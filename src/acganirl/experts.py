@@ -9,36 +9,32 @@ Levels (``EXPERT_LEVELS``): the paper's experts ("about 1000, 600 and 850",
 accepted when the mean demonstration return is within 10% of the target), and
 strong experts (Hopper-v5 >= 2500, HalfCheetah-v5 >= 4000). Demonstration
 recording steps are not interactions of any algorithm and are not counted.
+
+Where the shipped files live, and how the manifest, demonstrations and expert
+parameter files are read and written, is :mod:`acganirl.shipped_data`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import fcntl
-import hashlib
-import json
-import os
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import jax
 import numpy as np
-from flax import serialization
 
 from acganirl.config import AgentConfig, TrainConfig, to_dict
-from acganirl.demos import Demonstrations, atomic_write_bytes, from_episodes, load_demos
+from acganirl.demos import Demonstrations, from_episodes
 from acganirl.envs import make_env
 from acganirl.errors import UserError
 from acganirl.rl.learner import Learner
-from acganirl.rl.policy import HostActor
-from acganirl.rundir import package_versions, write_json
+from acganirl.rundir import package_versions
+from acganirl.shipped_data import DEFAULT_DATA_DIR, manifest_path, save_expert, sha256, update_manifest
 
 N_DEMOS, N_HELDOUT = 40, 8
 DEMO_SEED_OFFSET = 2_000_000
 """Demonstration episode i of an expert with seed s starts from ``reset(seed=DEMO_SEED_OFFSET + 1000 * s + i)``."""
-DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / "data"
 
 
 @dataclass(frozen=True)
@@ -106,38 +102,6 @@ def default_recipe(env_id: str, target: float | None) -> ExpertRecipe:
     return ExpertRecipe((ExpertLevel("", target, band=None),), 1_000_000)
 
 
-# --- expert parameter files ---------------------------------------------------------------------
-def save_expert(path: Path, actor_params, low, high, obs_stats, env_id: str, hidden) -> None:
-    payload = {
-        "env_id": env_id,
-        "hidden": list(hidden),
-        "low": np.asarray(low, np.float32),
-        "high": np.asarray(high, np.float32),
-        "obs_mean": np.asarray(obs_stats[0], np.float32),
-        "obs_std": np.asarray(obs_stats[1], np.float32),
-        "actor_params": jax.device_get(actor_params),
-    }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, serialization.msgpack_serialize(payload))
-
-
-def load_expert(path: str | os.PathLike, env_id: str | None = None) -> tuple[HostActor, dict]:
-    """A saved expert as a numpy policy obs -> action, and its metadata."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"expert file {path} does not exist")
-    try:
-        payload = serialization.msgpack_restore(path.read_bytes())
-        meta = {k: payload[k] for k in ("env_id", "hidden")}
-        policy = HostActor(payload["actor_params"], payload["low"], payload["high"],
-                           (payload["obs_mean"], payload["obs_std"]))
-    except Exception as exc:
-        raise UserError(f"expert file {path} is corrupt ({type(exc).__name__})") from None
-    if env_id is not None and meta["env_id"] != env_id:
-        raise UserError(f"expert file {path} is for {meta['env_id']}, not {env_id}")
-    return policy, meta
-
-
 # --- recording ----------------------------------------------------------------------------------
 def record_demos(policy, env_id: str, n_episodes: int | None, seed: int, env=None,
                  seed_offset: int = DEMO_SEED_OFFSET, max_transitions: int | None = None) -> Demonstrations:
@@ -152,28 +116,12 @@ def record_demos(policy, env_id: str, n_episodes: int | None, seed: int, env=Non
         raise ValueError("give n_episodes, max_transitions or both")
     own_env = env is None
     env = make_env(env_id) if own_env else env
-    episodes, total, i = [], 0, 0
-    while (n_episodes is None or i < n_episodes) and (max_transitions is None or total < max_transitions):
-        obs, _ = env.reset(seed=seed_offset + 1000 * seed + i)
-        rows = {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminated", "truncated")}
-        done = False
-        while not done:
-            action = np.asarray(policy(obs), np.float32)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            total += 1
-            truncated = truncated or (max_transitions is not None and total >= max_transitions and not terminated)
-            for key, value in zip(rows, (obs, action, next_obs, reward, terminated, truncated)):
-                rows[key].append(value)
-            obs, done = next_obs, terminated or truncated
-        episodes.append({k: np.asarray(v) for k, v in rows.items()})
-        i += 1
+    from acganirl.rollout import episode_seeds, rollout
+
+    episodes = rollout(policy, env, seeds=episode_seeds(seed_offset, seed, n_episodes), max_transitions=max_transitions)
     if own_env:
         env.close()
     return from_episodes(env_id, episodes)
-
-
-def sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 # --- the expert run -----------------------------------------------------------------------------------
@@ -258,39 +206,5 @@ def ship(learner: Learner, level: ExpertLevel, demos: Demonstrations, row: dict,
             "config": to_dict(learner.config),
         },
     }
-    update_manifest(Path(data_dir) / "demos" / "manifest.json", entry)
+    update_manifest(manifest_path(data_dir), entry)
     return entry
-
-
-def update_manifest(path: Path, entry: dict) -> None:
-    """Add or replace one entry; a lock file keeps concurrent expert runs from losing each other's entries."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.with_suffix(".lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        manifest = read_manifest(path) if path.exists() else {"sets": {}}
-        manifest["sets"][entry["name"]] = entry
-        manifest["sets"] = dict(sorted(manifest["sets"].items()))
-        write_json(path, manifest)
-
-
-def read_manifest(path: Path = DEFAULT_DATA_DIR / "demos" / "manifest.json") -> dict:
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"demonstration manifest {path} does not exist")
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise UserError(f"demonstration manifest {path} is not valid JSON ({exc})") from None
-
-
-def shipped(name: str, data_dir: Path = DEFAULT_DATA_DIR) -> tuple[Demonstrations, Demonstrations, dict]:
-    """(train, held-out, manifest entry) of a shipped set, e.g. ``shipped("Hopper-v5")``; checks its sha256."""
-    manifest = read_manifest(Path(data_dir) / "demos" / "manifest.json")
-    if name not in manifest["sets"]:
-        raise UserError(f"no shipped demonstrations named {name!r}; shipped: {', '.join(manifest['sets'])}")
-    entry = manifest["sets"][name]
-    path = Path(data_dir) / "demos" / entry["demos"]
-    if path.is_file() and sha256(path) != entry["demos_sha256"]:
-        raise UserError(f"demonstration file {path} does not match the sha256 in its manifest")
-    demos = load_demos(path, env_id=entry["env_id"])
-    return demos.select(entry["split"]["train"]), demos.select(entry["split"]["heldout"]), entry

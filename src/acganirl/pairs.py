@@ -39,6 +39,11 @@ class PairScaler:
     def actions(self, actions):
         return (actions - self.action_center) / self.action_half
 
+    def pairs(self, batch: dict) -> dict[str, np.ndarray]:
+        """``{"obs", "actions"}`` of ``batch`` (env units, any leading shape) scaled, as host float32 arrays."""
+        return {"obs": np.asarray(self.obs(batch["obs"]), np.float32),
+                "actions": np.asarray(self.actions(batch["actions"]), np.float32)}
+
     def raw_obs(self, scaled):
         return scaled * self.obs_std + self.obs_mean
 

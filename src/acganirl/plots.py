@@ -10,8 +10,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-PHASE_STYLE = {"generator": ("tab:orange", "generator's actor mu_theta (adversarial phase)"),
-               "irl": ("tab:blue", "sampling policy pi_k (MaxEnt IRL phase)")}
+from acganirl.algorithms import GENERATOR, IRL_PHASE  # noqa: E402
+
+PHASE_STYLE = {GENERATOR: ("tab:orange", "generator's actor mu_theta (adversarial phase)"),
+               IRL_PHASE: ("tab:blue", "sampling policy pi_k (MaxEnt IRL phase)")}
 
 
 def plot_learning_curve(metrics_csv: Path, out_png: Path, title: str, expert_return: float | None = None) -> Path:
@@ -26,7 +28,7 @@ def plot_learning_curve(metrics_csv: Path, out_png: Path, title: str, expert_ret
         x = [float(r["interactions"]) for r in part]
         y = [float(r["eval_return_mean"]) for r in part]
         ax.plot(x, y, color=color, marker="o", markersize=2.5, linewidth=1.2, label=label)
-        if phase == "irl" and part:
+        if phase == IRL_PHASE and part:
             start = float(part[0]["interactions"]) - float(part[0]["phase_interactions"])
             if start > 0:
                 ax.axvline(start, color="grey", linestyle=":", linewidth=1, label="IRL phase starts")

@@ -28,7 +28,7 @@ from dataclasses import replace
 from typing import Callable
 
 from acganirl.errors import UserError
-from acganirl.pipeline import PipelineConfig
+from acganirl.pipeline_config import PipelineConfig
 
 
 def _td3(cfg):

@@ -24,6 +24,7 @@ from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet
 from acganirl.pairs import PairScaler
+from acganirl.run_files import REWARD
 
 
 def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
@@ -61,6 +62,7 @@ class LearnedReward:
 
 
 def load_reward(path: str | os.PathLike, env_id: str | None = None) -> LearnedReward:
+    """r_phi from a reward file; with ``env_id``, a file learned on another env is an error."""
     path = Path(path)
     if not path.is_file():
         raise UserError(f"reward file {path} does not exist")
@@ -98,8 +100,9 @@ class LearnedRewardWrapper(gym.Wrapper):
 
 
 def find_reward(run_dir: str | os.PathLike) -> Path:
+    """The reward file of an IRL run folder (or ``run_dir`` itself, a reward file)."""
     path = Path(run_dir)
-    path = path if path.is_file() else path / "reward.msgpack"
+    path = path if path.is_file() else path / REWARD
     if not path.is_file():
         raise UserError(f"no learned reward at {path}: is {run_dir} a finished IRL run directory?")
     return path

@@ -30,6 +30,7 @@ from pathlib import Path
 
 from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
+from acganirl.run_files import CHECKPOINT, CONFIG, PROVENANCE, RESULT
 
 TRACKED_PACKAGES = ("acganirl", "jax", "jaxlib", "flax", "optax", "gymnasium", "mujoco", "numpy")
 
@@ -103,7 +104,7 @@ class CsvLog:
 class RunDir:
     """Paths and writers of one run directory."""
 
-    CHECKPOINT = "checkpoint.pkl"
+    CHECKPOINT = CHECKPOINT
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
@@ -114,26 +115,26 @@ class RunDir:
         if run.path.exists() and any(run.path.iterdir()) and not overwrite:
             raise UserError(f"run directory {run.path} is not empty: use --resume {run.path} or another --run-dir")
         run.path.mkdir(parents=True, exist_ok=True)
-        write_json(run.path / "config.json", config)
-        write_json(run.path / "provenance.json", provenance())
+        write_json(run.path / CONFIG, config)
+        write_json(run.path / PROVENANCE, provenance())
         return run
 
     @classmethod
     def open_existing(cls, path: str | os.PathLike) -> "RunDir":
         run = cls(path)
-        if not (run.path / "config.json").is_file():
-            raise UserError(f"{run.path} is not a run directory (no config.json)")
+        if not (run.path / CONFIG).is_file():
+            raise UserError(f"{run.path} is not a run directory (no {CONFIG})")
         return run
 
     def write_config(self, config: dict) -> None:
         """Replace the recorded config (atomically): a run whose budget was extended."""
-        write_json(self.path / "config.json", config)
+        write_json(self.path / CONFIG, config)
 
     def read_config(self) -> dict:
         try:
-            return json.loads((self.path / "config.json").read_text())
+            return json.loads((self.path / CONFIG).read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise UserError(f"{self.path / 'config.json'} is not valid JSON ({exc})") from None
+            raise UserError(f"{self.path / CONFIG} is not valid JSON ({exc})") from None
 
     # --- checkpoints --------------------------------------------------------------
     @property
@@ -156,4 +157,4 @@ class RunDir:
         return self.checkpoint_path.is_file()
 
     def write_result(self, result: dict) -> None:
-        write_json(self.path / "result.json", result)
+        write_json(self.path / RESULT, result)

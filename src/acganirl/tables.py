@@ -19,9 +19,9 @@ def markdown_table(rows: Iterable[Sequence], header: Sequence[str]) -> str:
 def shipped_table(data_dir: Path, evaluate_episodes: int = 5, evaluate_names: Sequence[str] = ()) -> str:
     """Every shipped set: demo returns from the manifest (re-checked against the file), and for
     ``evaluate_names`` a fresh deterministic evaluation of the expert's parameters."""
-    from acganirl.experts import load_expert, read_manifest, shipped
+    from acganirl.shipped_data import load_expert, manifest_path, read_manifest, shipped
 
-    manifest = read_manifest(Path(data_dir) / "demos" / "manifest.json")
+    manifest = read_manifest(manifest_path(data_dir))
     rows, notes = [], []
     for name, entry in manifest["sets"].items():
         train, heldout, _ = shipped(name, data_dir)

@@ -24,8 +24,7 @@ form       r(s, a)                     note
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal, Sequence
+from typing import Sequence
 
 import flax.linen as nn
 import jax
@@ -33,7 +32,9 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-RewardForm = Literal["gail", "airl", "gan"]
+from acganirl.config import DiscriminatorConfig, RewardForm
+from acganirl.optim import apply_gradients
+
 
 
 class Discriminator(nn.Module):
@@ -89,25 +90,6 @@ class DiscriminatorState:
     key: jax.Array
 
 
-@dataclass(frozen=True)
-class DiscriminatorConfig:
-    """The discriminator and its optimiser."""
-
-    hidden: tuple[int, ...] = (256, 256)
-    """Widths of the LeakyReLU layers (the paper uses two)."""
-    lr: float = 3e-4
-    """Adam learning rate."""
-    beta1: float = 0.9
-    """Adam's first-moment decay (GANs commonly use 0.5)."""
-    batch_size: int = 256
-    """Expert pairs and generated pairs per step (each)."""
-    grad_penalty: float = 10.0
-    """Weight of the gradient penalty E[(|grad_x l(x)| - 1)^2] on random interpolates of
-    expert and generated pairs (Gulrajani et al. 2017, used by off-policy adversarial
-    imitation, Kostrikov et al. 2019): it keeps D smooth, so its reward stays informative
-    once D separates the two sets. 0 turns it off."""
-
-
 def gradient_penalty(logit_fn, expert, generated, key):
     """E[(|grad l(x_hat)| - 1)^2], x_hat = e * expert + (1 - e) * generated, e ~ U(0, 1) per pair."""
     eps = jax.random.uniform(key, expert["obs"].shape[:-1] + (1,))
@@ -154,8 +136,7 @@ class DiscriminatorTrainer:
         """One Adam step on one pair of batches (the GAN interleaves it with its generator's)."""
         key, sub = jax.random.split(state.key)
         grads, metrics = jax.grad(self.loss, has_aux=True)(state.params, expert, generated, sub)
-        updates, opt_state = self.tx.update(grads, state.opt_state, state.params)
-        return DiscriminatorState(optax.apply_updates(state.params, updates), opt_state, key), metrics
+        return DiscriminatorState(*apply_gradients(self.tx, state.params, state.opt_state, grads), key), metrics
 
     def _update(self, state: DiscriminatorState, expert, generated):
         state, metrics = jax.lax.scan(lambda st, b: self.step(st, *b), state, (expert, generated))

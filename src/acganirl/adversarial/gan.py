@@ -19,8 +19,6 @@ selects eq. 7 as written.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
@@ -28,8 +26,10 @@ import numpy as np
 import optax
 from flax import struct
 
-from acganirl.adversarial.discriminator import DiscriminatorConfig, DiscriminatorState, DiscriminatorTrainer
+from acganirl.adversarial.discriminator import DiscriminatorState, DiscriminatorTrainer
+from acganirl.config import GANConfig
 from acganirl.nets import MLP
+from acganirl.optim import apply_gradients
 from acganirl.pairs import PairScaler, sample_rows
 
 
@@ -44,27 +44,6 @@ class NoiseGenerator(nn.Module):
     def __call__(self, z):
         out = MLP(self.hidden, self.obs_dim + self.action_dim)(z)
         return out[..., : self.obs_dim], jnp.tanh(out[..., self.obs_dim :])
-
-
-@dataclass(frozen=True)
-class GANConfig:
-    """The noise GAN of the GAN-IRL baseline."""
-
-    noise_dim: int = 16
-    """Size of z."""
-    hidden: tuple[int, ...] = (256, 256)
-    """Widths of the generator's ReLU layers."""
-    generator_lr: float = 2e-4
-    """Adam learning rate of G (beta1 = 0.5, the usual GAN setting)."""
-    discriminator: DiscriminatorConfig = DiscriminatorConfig(lr=2e-4, beta1=0.5, grad_penalty=0.0)
-    """D: the AC generator's architecture. Tuned for this generator: without the gradient penalty.
-    With the AC generator's penalty (weight 10) the noise generator collapsed onto a narrow mode of a
-    2-D Gaussian in 3,000 steps (std 0.04 and 0.19 against 0.5 and 2.0) and needed 10,000 to recover;
-    without it, it matched both moments in 3,000 (tests/test_irl_parts.py)."""
-    steps: int = 10_000
-    """Alternating D and G steps."""
-    saturating: bool = False
-    """Use eq. 7's saturating generator loss instead of the non-saturating one."""
 
 
 @struct.dataclass
@@ -109,8 +88,7 @@ class NoiseGAN:
         fake = {"obs": jax.lax.stop_gradient(obs), "actions": jax.lax.stop_gradient(actions)}
         disc, d_metrics = self.discriminator.step(state.discriminator, expert, fake)
         g_loss, grads = jax.value_and_grad(self.generator_loss)(state.generator, disc.params, g_key, b)
-        updates, g_opt = self.generator_tx.update(grads, state.generator_opt, state.generator)
-        new = GANState(optax.apply_updates(state.generator, updates), g_opt, disc, key)
+        new = GANState(*apply_gradients(self.generator_tx, state.generator, state.generator_opt, grads), disc, key)
         return new, dict(d_metrics, gan_generator_loss=g_loss)
 
     def _chunk(self, state: GANState, expert):
@@ -120,8 +98,7 @@ class NoiseGAN:
     def train(self, state: GANState, expert: dict[str, np.ndarray], rng: np.random.Generator,
               chunk: int = 500, log=None) -> tuple[GANState, list[dict]]:
         """``config.steps`` steps on expert pairs (environment units), ``chunk`` per jitted call."""
-        scaled = {"obs": np.asarray(self.scaler.obs(expert["obs"]), np.float32),
-                  "actions": np.asarray(self.scaler.actions(expert["actions"]), np.float32)}
+        scaled = self.scaler.pairs(expert)
         history, done = [], 0
         while done < self.config.steps:
             n = min(chunk, self.config.steps - done)

@@ -18,25 +18,15 @@ form (log D - log(1 - D)) instead. The form is a parameter.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import jax
 import numpy as np
 
-from acganirl.adversarial.discriminator import DiscriminatorConfig, DiscriminatorTrainer, RewardForm, reward_from_logits
+from acganirl.adversarial.discriminator import DiscriminatorTrainer, reward_from_logits
+from acganirl.config import GeneratorRewardConfig
+from acganirl.optim import load_trainer_state, trainer_state_dict
 from acganirl.pairs import PairScaler, sample_rows
-
-
-@dataclass(frozen=True)
-class GeneratorRewardConfig:
-    """The discriminator that trains the AC generator, and the reward it gives."""
-
-    discriminator: DiscriminatorConfig = DiscriminatorConfig()
-    """Network and optimiser of D."""
-    steps_per_update: int = 100
-    """D's Adam steps before each policy update call (with the default ``train_every = 1000``: one D step per 10 policy steps)."""
-    reward_form: RewardForm = "gail"
-    """How r(s, a) follows from D's logit l: gail = softplus(l), airl = l, gan = -softplus(-l)."""
+from acganirl.rl.buffer import ReplayBuffer
+from acganirl.rl.noise import LogProbFn
 
 
 class DiscriminatorReward:
@@ -46,8 +36,7 @@ class DiscriminatorReward:
 
     def __init__(self, config: GeneratorRewardConfig, expert: dict[str, np.ndarray], scaler: PairScaler, seed: int):
         self.config = config
-        self.expert = {"obs": np.asarray(scaler.obs(expert["obs"]), np.float32),
-                       "actions": np.asarray(scaler.actions(expert["actions"]), np.float32)}
+        self.expert = scaler.pairs(expert)
         self.scaler = scaler
         self.trainer = DiscriminatorTrainer(config.discriminator, self.expert["obs"].shape[1], self.expert["actions"].shape[1])
         self.state = self.trainer.init(jax.random.key(seed))
@@ -62,12 +51,13 @@ class DiscriminatorReward:
         logits = self.trainer.net.apply(params, s.obs(obs), s.actions(action))
         return reward_from_logits(logits, self.config.reward_form)
 
-    def update(self, learner) -> dict[str, float]:
+    def update(self, buffer: ReplayBuffer, log_prob: LogProbFn | None = None) -> dict[str, float]:
+        """``steps_per_update`` steps of D on expert pairs against pairs replayed from ``buffer``
+        (``log_prob`` is not read: D needs no densities)."""
         shape = (self.config.steps_per_update, self.config.discriminator.batch_size)
         expert = sample_rows(self.rng, self.expert, shape)
-        replay = learner.buffer.sample(self.rng, shape)
-        generated = {"obs": np.asarray(self.scaler.obs(replay["obs"]), np.float32),
-                     "actions": np.asarray(self.scaler.actions(replay["actions"]), np.float32)}
+        replay = buffer.sample(self.rng, shape)
+        generated = self.scaler.pairs(replay)
         self.state, metrics = self.trainer.update(self.state, expert, generated)
         metrics = {k: float(v) for k, v in jax.device_get(metrics).items() if k in self.metric_names}
         logits = self.trainer.logits(self.state.params, generated["obs"][-1], generated["actions"][-1])
@@ -75,11 +65,7 @@ class DiscriminatorReward:
         return metrics
 
     def state_dict(self) -> dict:
-        return {"params": jax.device_get(self.state.params), "opt_state": jax.device_get(self.state.opt_state),
-                "key": np.asarray(jax.random.key_data(self.state.key)), "rng": self.rng.bit_generator.state}
+        return trainer_state_dict(self.state, self.rng)
 
     def load_state_dict(self, state: dict) -> None:
-        to_jax = lambda tree: jax.tree.map(jax.numpy.asarray, tree)  # noqa: E731
-        self.state = self.state.replace(params=to_jax(state["params"]), opt_state=to_jax(state["opt_state"]),
-                                        key=jax.random.wrap_key_data(jax.numpy.asarray(state["key"])))
-        self.rng.bit_generator.state = state["rng"]
+        self.state = load_trainer_state(self.state, state, self.rng)

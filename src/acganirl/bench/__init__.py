@@ -2,7 +2,8 @@
 
 ``acganirl bench --suite NAME`` (:mod:`.command`): :mod:`.suites` (the grids, as data),
 :mod:`.runspec` (each cell's resolved config), :mod:`.keys` (config keys and the store),
-:mod:`.runner` and :mod:`.ray_runner` (attempts, retries, records), :mod:`.aggregate`,
+:mod:`.runner` and :mod:`.ray_runner` (attempts, retries), :mod:`.jobs` (the record of
+attempts), :mod:`.status` (a run's status), :mod:`.aggregate`,
 :mod:`.records`, :mod:`.figures` and :mod:`.report` (the results directory).
 
 ``from acganirl.bench import run_suite, named_suite`` imports on first use, so that the

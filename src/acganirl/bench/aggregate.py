@@ -16,16 +16,21 @@ convergence and stability of a learning run.
 * **Stability** of a loss: its standard deviation over the update calls of the last 20% of the phase
   (at least its last 3 calls).
 
-The five rows are AC-GAN-IRL, GAN-IRL, IRL and behaviour cloning (each its runs' sampling policy
-pi_k, or the cloned policy), and generator-only: the AC-GAN-IRL runs' generator actor.
+The five rows (:data:`acganirl.algorithms.ROWS`) are AC-GAN-IRL, GAN-IRL, IRL and behaviour cloning
+(each its runs' sampling policy pi_k, or the cloned policy), and generator-only: the AC-GAN-IRL runs'
+generator actor.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-ROWS = ("ac-gan-irl", "gan-irl", "irl", "bc", "generator-only")
-IRL_ROWS = ("ac-gan-irl", "gan-irl", "irl")
+from acganirl.algorithms import GENERATOR, IRL_PHASE, ROW_ALGORITHM, ROWS as RESULT_ROWS, algorithm, result_row
+from acganirl.summary import RunSummary
+
+ROWS = tuple(row.name for row in RESULT_ROWS)
+IRL_ROWS = tuple(row.name for row in RESULT_ROWS if row.in_irl_phase)
+"""The rows whose policy is pi_k of an IRL phase: metric 1 is also counted from the phase's start."""
 BOOTSTRAP_SAMPLES = 10_000
 CONVERGED_SHARE = 0.9
 LAST_SHARE = 0.2
@@ -34,23 +39,23 @@ MIN_STABILITY_CALLS = 3
 
 def row_source(row: str) -> tuple[str, str]:
     """(algorithm whose runs give the row, part of ``summary.json``)."""
-    return ("ac-gan-irl", "generator") if row == "generator-only" else (row, "policy")
+    return ROW_ALGORITHM[row].name, result_row(row).part
 
 
-def unreached_budget(summary: dict, key: str, irl_phase: bool = False) -> int:
+def unreached_budget(summary: RunSummary, key: str, irl_phase: bool = False) -> int:
     """What an unreached run is entered at for metric 1: the interactions it had."""
     if key != "policy":
-        return summary["interactions"].get("generator", summary["budget"])
-    return summary["interactions"]["irl"] if irl_phase else summary["budget"]
+        return summary.interactions(GENERATOR, missing=summary.budget)
+    return summary.interactions(IRL_PHASE) if irl_phase else summary.budget
 
 
-def metric1_entered(summary: dict, key: str, irl_phase: bool = False) -> tuple[float, bool]:
+def metric1_entered(summary: RunSummary, key: str, irl_phase: bool = False) -> tuple[float, bool]:
     """(metric 1 as entered, reached) of one run; unreached runs entered at :func:`unreached_budget`."""
-    part = summary[key]
-    metric = "interactions_to_expert_irl_phase" if irl_phase else "interactions_to_expert"
-    if part["reached_expert"] and part.get(metric) is not None:
-        return float(part[metric]), True
-    return float(unreached_budget(summary, key, irl_phase)), bool(part["reached_expert"])
+    part = getattr(summary, key)
+    metric = part.interactions_to_expert_irl_phase if irl_phase else part.interactions_to_expert
+    if part.reached_expert and metric is not None:
+        return float(metric), True
+    return float(unreached_budget(summary, key, irl_phase)), bool(part.reached_expert)
 
 
 def mean_std(values) -> str:
@@ -58,18 +63,19 @@ def mean_std(values) -> str:
     return f"{np.mean(values):.0f} +- {np.std(values):.0f}"
 
 
-def row_cells(summaries: list[dict], key: str, irl_phase: bool = False) -> tuple[str, str, str, str]:
+def row_cells(summaries: list[RunSummary | dict], key: str, irl_phase: bool = False) -> tuple[str, str, str, str]:
     """metric 1 (mean +- std over seeds, unreached entered at the budget), reached/seeds, metric 2 (final
-    return), wall time in minutes."""
-    parts = [s.get(key) for s in summaries if s.get(key) is not None]
-    if not parts:
+    return), wall time in minutes. ``summaries`` may also be ``summary.json``'s dicts, as scripts read them."""
+    summaries = [s if isinstance(s, RunSummary) else RunSummary.from_dict(s) for s in summaries]
+    with_part = [s for s in summaries if getattr(s, key) is not None]
+    if not with_part:
         return "-", "-", "-", "-"
-    with_part = [s for s in summaries if s.get(key) is not None]
-    reached = [p["reached_expert"] for p in parts]
+    parts = [getattr(s, key) for s in with_part]
+    reached = [p.reached_expert for p in parts]
     m1 = [metric1_entered(s, key, irl_phase)[0] for s in with_part]
-    finals = [p["final_return"] for p in parts]
-    walls = [s["wall_time_s"] for s in summaries]
-    if summaries[0]["algo"] == "bc" and key == "policy":  # no interactions: reached or not, nothing to count
+    finals = [p.final_return for p in parts]
+    walls = [s.wall_time_s for s in summaries]
+    if not algorithm(summaries[0].algo).interacts and key == "policy":  # reached or not, nothing to count
         below = len(reached) - sum(reached)
         m1_text = "0" if all(reached) else f"not reached ({below} of {len(reached)} below the expert)"
     else:

@@ -20,6 +20,8 @@ import time
 import traceback
 from pathlib import Path
 
+from acganirl.run_files import CHECKPOINT, CONFIG, GENERATOR_DIR, IRL_DIR
+
 TRACEBACK_CHARS = 6_000
 """The end of a failed attempt's traceback that its record keeps."""
 
@@ -32,15 +34,16 @@ def run_attempt(config: dict, run_dir: str, runner: str) -> dict:
     record = {"runner": runner, "host": platform.node(), "pid": os.getpid(), "started": started, "resumed_from": None}
     try:
         from acganirl.config import from_dict
-        from acganirl.pipeline import Pipeline, PipelineConfig
+        from acganirl.pipeline import Pipeline
+        from acganirl.pipeline_config import PipelineConfig
 
-        if (path / "config.json").is_file():
+        if (path / CONFIG).is_file():
             record["resumed_from"] = checkpoint_interactions(path)
-            Pipeline.resume(path).run()
+            Pipeline.resume(path).train()
         else:
             if path.exists():  # an attempt that failed before the run wrote its config: start clean
                 shutil.rmtree(path)
-            Pipeline(from_dict(PipelineConfig, config), path).run()
+            Pipeline(from_dict(PipelineConfig, config), path).train()
         record.update(ok=True, error=None, traceback=None)
     except BaseException as exc:  # noqa: BLE001 - the record is the error report; KeyboardInterrupt too
         record.update(ok=False, error=one_line(exc), traceback=traceback.format_exc()[-TRACEBACK_CHARS:])
@@ -50,6 +53,7 @@ def run_attempt(config: dict, run_dir: str, runner: str) -> dict:
 
 
 def one_line(exc: BaseException) -> str:
+    """``Type: message`` on one line."""
     text = " ".join(str(exc).split())
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
@@ -62,8 +66,8 @@ def peak_rss_mb() -> float:
 
 def checkpoint_interactions(path: Path) -> int:
     """The run's counter at its latest checkpoint (of the IRL phase, else of the generator); 0 if none."""
-    for phase in ("irl", "generator"):
-        checkpoint = path / phase / "checkpoint.pkl"
+    for phase in (IRL_DIR, GENERATOR_DIR):
+        checkpoint = path / phase / CHECKPOINT
         if checkpoint.is_file():
             try:
                 return int(pickle.loads(checkpoint.read_bytes())["interactions"])

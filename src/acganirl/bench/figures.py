@@ -21,6 +21,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from acganirl.algorithms import AC_GAN_IRL, ROW_ALGORITHM  # noqa: E402
+
 ROW_STYLE = {
     "ac-gan-irl": ("tab:blue", "-", "AC-GAN-IRL"),
     "gan-irl": ("tab:red", "-", "GAN-IRL"),
@@ -67,14 +69,14 @@ def plot_returns(curves: dict[str, list[list[tuple[float, float]]]], out: Path, 
         if not runs:
             continue
         n = len(runs)
-        if row == "bc":
+        if not ROW_ALGORITHM[row].interacts:  # one evaluation at no interactions: a level, not a curve
             value = float(np.mean([c[-1][1] for c in runs]))
             ax.axhline(value, color=colour, linestyle=style, linewidth=1.6, label=f"{label}, {n} seeds")
             continue
         x, mean, low, high = mean_band(runs)
         ax.plot(x, mean, color=colour, linestyle=style, linewidth=1.6, label=f"{label}, {n} seeds")
         ax.fill_between(x, low, high, color=colour, alpha=0.18, linewidth=0)
-    if irl_start is not None and curves.get("ac-gan-irl"):
+    if irl_start is not None and curves.get(AC_GAN_IRL.name):
         ax.axvline(irl_start, color="tab:blue", linestyle=":", linewidth=0.9, alpha=0.7,
                    label="AC-GAN-IRL's IRL phase starts")
     if expert_return is not None:

@@ -15,8 +15,10 @@ import json
 import re
 from pathlib import Path
 
+from acganirl.bench.status import run_status
 from acganirl.config import from_dict, to_dict
-from acganirl.pipeline import EXTENSIONS, PipelineConfig
+from acganirl.pipeline_config import PipelineConfig, read_extensions
+from acganirl.run_files import CONFIG
 
 KEY_IGNORED = ("progress", "checkpoint_every")
 """Fields left out of the key: a progress bar, and checkpoints (a resumed run repeats an uninterrupted one)."""
@@ -51,19 +53,15 @@ def key_of_run_dir(path: Path) -> str | None:
     a key of its own, so a suite never takes it for a run given N from the start: the two match
     only when the old budget ended on an episode boundary and on the evaluation grid."""
     try:
-        data = json.loads((path / "config.json").read_text())
+        data = json.loads((path / CONFIG).read_text())
         key = config_key(from_dict(PipelineConfig, data))
-        extensions = path / EXTENSIONS
-        if extensions.is_file():
-            history = json.dumps(json.loads(extensions.read_text()), sort_keys=True)
+        extensions = read_extensions(path)
+        if extensions is not None:
+            history = json.dumps(extensions, sort_keys=True)
             key = hashlib.sha256(f"{key}+extended:{history}".encode()).hexdigest()
         return key
     except (OSError, ValueError, TypeError, AttributeError):
         return None
-
-
-def is_finished(path: Path) -> bool:
-    return (path / "summary.json").is_file() and (path / "metrics.csv").is_file()
 
 
 class Store:
@@ -73,7 +71,7 @@ class Store:
         self.root = Path(root)
         self.by_key: dict[str, Path] = {}
         if self.root.is_dir():
-            for config in sorted(self.root.glob("*/config.json")):
+            for config in sorted(self.root.glob(f"*/{CONFIG}")):
                 key = key_of_run_dir(config.parent)
                 if key is not None and (key not in self.by_key or _better(config.parent, self.by_key[key])):
                     self.by_key[key] = config.parent
@@ -85,4 +83,4 @@ class Store:
 
 def _better(candidate: Path, current: Path) -> bool:
     """Of two directories of one config, a finished one wins."""
-    return is_finished(candidate) and not is_finished(current)
+    return run_status(candidate) == "finished" and run_status(current) != "finished"

@@ -20,7 +20,7 @@ import uuid
 from pathlib import Path
 
 from acganirl.bench.attempt import one_line, run_attempt
-from acganirl.bench.runner import Job, replace_dir, report_attempt
+from acganirl.bench.jobs import Job, replace_dir, report_attempt
 from acganirl.errors import UserError
 
 CONNECT_TIMEOUT_S = 10.0

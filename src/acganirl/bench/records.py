@@ -1,7 +1,8 @@
 """What each run of a suite left behind, as tidy rows: one per run and row, one per evaluation, one per update call.
 
 A run is ``finished`` (``summary.json``), ``failed`` (``error.json``: its last attempt's
-error) or ``not run`` (nothing yet: an invocation stopped before it, or ``--report-only``).
+error) or ``not run`` (resumable or new: an invocation stopped before it, or ``--report-only``;
+:func:`~acganirl.bench.status.run_status`).
 The AC-GAN-IRL runs give two rows: ``ac-gan-irl`` (pi_k) and ``generator-only`` (the
 generator's actor, from the same run).
 """
@@ -13,9 +14,13 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from acganirl.algorithms import GENERATOR, IRL_PHASE, VIRTUAL, algorithm, result_row
 from acganirl.bench import aggregate
-from acganirl.bench.runner import ERROR, Job, read_record
+from acganirl.bench.jobs import Job, read_record
 from acganirl.bench.runspec import RunSpec
+from acganirl.bench.status import run_status
+from acganirl.run_files import BENCH_ERROR, LOSSES, METRICS, SUMMARY
+from acganirl.summary import RunSummary
 
 RUN_FIELDS = ["env", "setting", "row", "algo", "seed", "status", "error", "attempts", "budget", "expert_return",
               "reached", "interactions_to_expert", "interactions_to_expert_irl_phase", "metric1", "metric1_irl_phase",
@@ -31,18 +36,21 @@ class Outcome:
     spec: RunSpec
     path: Path
     status: str
-    summary: dict | None = None
+    """finished, failed or not run."""
+    summary: RunSummary | None = None
     error: str | None = None
     attempts: list[dict] = field(default_factory=list)
     evaluations: list[dict] = field(default_factory=list)
     """Rows of the run's ``metrics.csv`` (every evaluation of every phase)."""
 
     def phase_evaluations(self, phase: str) -> list[tuple[float, float]]:
+        """(interactions, evaluation return) of each evaluation of ``phase``."""
         return [(float(r["interactions"]), float(r["eval_return_mean"]))
                 for r in self.evaluations if r["phase"] == phase]
 
     def losses(self, phase: str) -> list[dict]:
-        return read_csv(self.path / phase / "losses.csv")
+        """Every update call's losses of a learner phase (its ``losses.csv``)."""
+        return read_csv(self.path / phase / LOSSES)
 
 
 def read_csv(path: Path) -> list[dict]:
@@ -53,16 +61,17 @@ def read_csv(path: Path) -> list[dict]:
 
 
 def load_outcomes(jobs: list[Job]) -> list[Outcome]:
+    """One outcome per spec of each job, from what its run directory holds."""
     outcomes = []
     for job in jobs:
         attempts = read_record(job.path).get("attempts", [])
-        summary_file = job.path / "summary.json"
+        status = run_status(job.path)
         for spec in job.specs:
-            if summary_file.is_file() and (job.path / "metrics.csv").is_file():
-                outcomes.append(Outcome(spec, job.path, "finished", json.loads(summary_file.read_text()),
-                                        attempts=attempts, evaluations=read_csv(job.path / "metrics.csv")))
-            elif (job.path / ERROR).is_file():
-                error = json.loads((job.path / ERROR).read_text())["error"]
+            if status == "finished":
+                outcomes.append(Outcome(spec, job.path, "finished", RunSummary.load(job.path / SUMMARY),
+                                        attempts=attempts, evaluations=read_csv(job.path / METRICS)))
+            elif status == "failed":
+                error = json.loads((job.path / BENCH_ERROR).read_text())["error"]
                 outcomes.append(Outcome(spec, job.path, "failed", error=error, attempts=attempts))
             else:
                 outcomes.append(Outcome(spec, job.path, "not run", attempts=attempts))
@@ -70,12 +79,13 @@ def load_outcomes(jobs: list[Job]) -> list[Outcome]:
 
 
 def rows_of(outcome: Outcome) -> list[str]:
-    return ["ac-gan-irl", "generator-only"] if outcome.spec.algo == "ac-gan-irl" else [outcome.spec.algo]
+    """The report rows an outcome's run gives."""
+    return [row.name for row in algorithm(outcome.spec.algo).rows]
 
 
 def phase_of(row: str) -> str:
     """The ``metrics.csv`` phase whose evaluations are the row's policy."""
-    return {"generator-only": "generator", "bc": "bc"}.get(row, "irl")
+    return result_row(row).phase
 
 
 def run_rows(outcomes: list[Outcome]) -> list[dict]:
@@ -96,18 +106,19 @@ def run_rows(outcomes: list[Outcome]) -> list[dict]:
     return rows
 
 
-def summary_cells(summary: dict, row: str) -> dict:
+def summary_cells(summary: RunSummary, row: str) -> dict:
+    """A run's cells of ``runs.csv`` for one report row."""
     _, key = aggregate.row_source(row)
-    part = summary[key]
-    n = summary["interactions"]
-    cells = {"budget": aggregate.unreached_budget(summary, key), "expert_return": summary["expert_return"],
-             "reached": part["reached_expert"], "interactions_to_expert": part.get("interactions_to_expert"),
-             "metric1": aggregate.metric1_entered(summary, key)[0], "final_return": part["final_return"],
-             "best_return": part["best_return"], "interactions_total": n["total"],
-             "interactions_generator": n.get("generator", 0), "interactions_virtual": n.get("virtual", 0),
-             "interactions_irl": n.get("irl", 0), "wall_time_s": summary["wall_time_s"]}
+    part = getattr(summary, key)
+    cells = {"budget": aggregate.unreached_budget(summary, key), "expert_return": summary.expert_return,
+             "reached": part.reached_expert, "interactions_to_expert": part.interactions_to_expert,
+             "metric1": aggregate.metric1_entered(summary, key)[0], "final_return": part.final_return,
+             "best_return": part.best_return, "interactions_total": summary.total_interactions,
+             "interactions_generator": summary.interactions(GENERATOR),
+             "interactions_virtual": summary.interactions(VIRTUAL),
+             "interactions_irl": summary.interactions(IRL_PHASE), "wall_time_s": summary.wall_time_s}
     if row in aggregate.IRL_ROWS:
-        cells["interactions_to_expert_irl_phase"] = part.get("interactions_to_expert_irl_phase")
+        cells["interactions_to_expert_irl_phase"] = part.interactions_to_expert_irl_phase
         cells["metric1_irl_phase"] = aggregate.metric1_entered(summary, key, irl_phase=True)[0]
     return {k: ("" if v is None else v) for k, v in cells.items()}
 
@@ -116,8 +127,9 @@ def evaluation_rows(outcomes: list[Outcome]) -> list[dict]:
     """Every evaluation of every finished run, with the report row its phase belongs to."""
     rows = []
     for o in outcomes:
+        algo = algorithm(o.spec.algo)
         for r in o.evaluations:
-            row = "generator-only" if r["phase"] == "generator" else o.spec.algo
+            row = algo.row_of_phase(r["phase"]).name
             rows.append({**_ids(o, row), "phase": r["phase"], **{k: v for k, v in r.items() if k != "phase"}})
     return rows
 
@@ -128,8 +140,9 @@ def loss_rows(outcomes: list[Outcome]) -> list[dict]:
     for o in outcomes:
         if o.status != "finished":
             continue
-        for phase in ("generator", "irl"):
-            row = "generator-only" if phase == "generator" else o.spec.algo
+        algo = algorithm(o.spec.algo)
+        for phase in algo.learner_phases:
+            row = algo.row_of_phase(phase).name
             rows += [{**_ids(o, row), "phase": phase, **r} for r in o.losses(phase)]
     return rows
 

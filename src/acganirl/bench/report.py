@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from acganirl.algorithms import AC_GAN_IRL, GENERATOR, GENERATOR_ALGOS, IRL_ALGOS
 from acganirl.bench import aggregate
 from acganirl.bench.figures import plot_losses, plot_returns
 from acganirl.bench.records import (ID_FIELDS, RUN_FIELDS, Outcome, evaluation_rows, loss_rows, phase_of, run_rows,
@@ -37,6 +38,9 @@ from acganirl.bench.records import (ID_FIELDS, RUN_FIELDS, Outcome, evaluation_r
 from acganirl.bench.sample_quality_section import sample_quality_section
 from acganirl.bench.suites import Suite, suite_to_dict
 from acganirl.tables import markdown_table
+
+BASELINES = tuple(a for a in IRL_ALGOS if a != AC_GAN_IRL.name)
+"""Table 6 sets AC-GAN-IRL against the other IRL algorithms."""
 
 DEFINITIONS = """Metric 1: interactions (the run's counter, every phase) at the first evaluation of the row's policy
 that reaches the expert's return (the training demonstrations' mean); a run that never does is entered at its budget and
@@ -51,6 +55,7 @@ std of a loss over the update calls in the last {last:.0%} of the phase (at leas
 
 
 def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[str] = ()) -> Path:
+    """Write the results directory ``out`` (module docstring); the path of its ``report.md``."""
     out.mkdir(parents=True, exist_ok=True)
     link_runs(outcomes, out / "runs")
     (out / "suite.json").write_text(json.dumps(suite_to_dict(suite), indent=2) + "\n")
@@ -81,7 +86,8 @@ def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[s
 
 def section_settings(suite: Suite) -> tuple[list[str], list[str]]:
     """(settings of the learning-rate section, settings with a comparison section; module docstring)."""
-    with_generator = [s.name for s in suite.settings if "ac-gan-irl" in suite.algos and s.applies_to("ac-gan-irl")]
+    with_generator = [s.name for s in suite.settings
+                      if any(a in suite.algos and s.applies_to(a) for a in GENERATOR_ALGOS)]
     lr = with_generator if len(with_generator) >= 2 else []
     comparison = [s.name for s in suite.settings
                   if sum(s.applies_to(a) for a in suite.algos) > 1 or s.name not in lr]
@@ -110,9 +116,9 @@ def header(suite: Suite, outcomes: list[Outcome], notes) -> str:
     budgets = []
     for env_id in suite.envs:
         done = [o.summary for o in outcomes if o.spec.env_id == env_id and o.summary is not None]
-        first = next((o.spec.config for o in outcomes if o.spec.env_id == env_id and o.spec.algo == "ac-gan-irl"),
+        first = next((o.spec.config for o in outcomes if o.spec.env_id == env_id and o.spec.algo in GENERATOR_ALGOS),
                      next(o.spec.config for o in outcomes if o.spec.env_id == env_id))
-        expert = f"{done[0]['expert_return']:.1f}" if done else "-"
+        expert = f"{done[0].expert_return:.1f}" if done else "-"
         budgets.append([env_id, f"{first.total_steps:,}", f"{first.generator_steps:,}", f"{first.virtual_steps:,}",
                         expert])
     lines = [f"# Benchmark report: suite `{suite.name}`", "", suite.description, "",
@@ -149,13 +155,12 @@ def comparison_section(suite: Suite, env_id: str, setting: str, outcomes: list[O
         metric2 = [_metric2_cell(curves[row], x, len(runs)) for x in at]
         peaks = [max(a["peak_rss_mb"] for a in o.attempts if a.get("peak_rss_mb")) for o in done
                  if any(a.get("peak_rss_mb") for a in o.attempts)]
-        if row == "generator-only":
+        if key != "policy":  # another row's run: its cost is that row's
             wall, peaks = "-", []
         table.append([row, m1, irl, reached, *metric2, wall, f"{max(peaks):.0f}" if peaks else "-",
                       _failed_cell(runs)])
-    expert = next((o.summary["expert_return"] for o in outcomes if o.summary), None)
-    starts = [o.summary["interactions"]["total"] - o.summary["interactions"]["irl"] for o in outcomes
-              if o.summary and o.spec.algo == "ac-gan-irl"]
+    expert = next((o.summary.expert_return for o in outcomes if o.summary), None)
+    starts = [o.summary.irl_start for o in outcomes if o.summary and o.spec.algo in GENERATOR_ALGOS]
     title = f"## {env_id}, setting `{setting}`"
     caption = (f"Budget {budget:,} interactions per run; expert return {expert:.1f}." if expert is not None
                else f"Budget {budget:,} interactions per run.")
@@ -191,10 +196,10 @@ def reduction_section(suite: Suite, outcomes: list[Outcome], settings: list[str]
     table = []
     for env_id in suite.envs:
         for setting in settings:
-            ours = [o.summary for o in _select(outcomes, env_id, setting, "ac-gan-irl") if o.summary]
+            ours = [o.summary for o in _select(outcomes, env_id, setting, AC_GAN_IRL.name) if o.summary]
             if not ours:
                 continue
-            for baseline in ("gan-irl", "irl"):
+            for baseline in BASELINES:
                 theirs = [o.summary for o in _select(outcomes, env_id, setting, baseline) if o.summary]
                 if not theirs:
                     continue
@@ -208,7 +213,7 @@ def reduction_section(suite: Suite, outcomes: list[Outcome], settings: list[str]
                     censored = "" if all(reached for _, reached in a + b) else " *"
                     reduction = aggregate.relative_reduction([m for m, _ in a], [m for m, _ in b])
                     cells.append(_reduction_text(*reduction) + censored)
-                reached = lambda ss: f"{sum(s['policy']['reached_expert'] for s in ss)}/{len(ss)}"  # noqa: E731
+                reached = lambda ss: f"{sum(s.policy.reached_expert for s in ss)}/{len(ss)}"  # noqa: E731
                 table.append([*cells, reached(ours), reached(theirs)])
     if not table:
         return ""
@@ -231,13 +236,13 @@ def learning_rate_section(suite: Suite, outcomes: list[Outcome], settings: list[
     for env_id in suite.envs:
         panels = {"return": {}, "actor loss": {}, "critic loss": {}}
         for setting in settings:
-            runs = _select(outcomes, env_id, setting, "ac-gan-irl")
+            runs = _select(outcomes, env_id, setting, AC_GAN_IRL.name)
             done = [o for o in runs if o.summary is not None]
             converged, finals, actor, critic = [], [], [], []
             for o in done:
-                end = float(o.summary["interactions"]["generator"])
-                evaluations = o.phase_evaluations("generator")
-                losses = o.losses("generator")
+                end = float(o.summary.interactions(GENERATOR))
+                evaluations = o.phase_evaluations(GENERATOR)
+                losses = o.losses(GENERATOR)
                 actor_curve = [(float(r["interactions"]), float(r["actor_loss"])) for r in losses]
                 critic_curve = [(float(r["interactions"]), float(r["critic_loss"])) for r in losses]
                 panels["return"].setdefault(setting, []).append(evaluations)
@@ -252,7 +257,7 @@ def learning_rate_section(suite: Suite, outcomes: list[Outcome], settings: list[
             convergence = aggregate.mean_std(gained) if gained else "-"
             if len(gained) < len(converged):
                 convergence += f" ({len(converged) - len(gained)} of {len(converged)} without gain)"
-            pik = f"{sum(o.summary['policy']['reached_expert'] for o in done)}/{len(done)}" if done else "-"
+            pik = f"{sum(o.summary.policy.reached_expert for o in done)}/{len(done)}" if done else "-"
             table.append([env_id, setting, f"{len(done)}/{len(runs)}", convergence,
                           aggregate.mean_std(finals) if finals else "-", _std_cell(actor), _std_cell(critic), pik,
                           _failed_cell(runs)])

@@ -10,13 +10,16 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from acganirl.bench.jobs import Job, read_record
 from acganirl.bench.keys import Store, key_of_run_dir
 from acganirl.bench.records import load_outcomes
 from acganirl.bench.report import write_report
-from acganirl.bench.runner import RUNNERS, Job, execute, read_record
+from acganirl.bench.runner import RUNNERS, execute
 from acganirl.bench.runspec import RunSpec, expand
+from acganirl.bench.status import STATUSES
 from acganirl.bench.suites import Suite
 from acganirl.errors import UserError
+from acganirl.run_files import CONFIG
 from acganirl.tables import markdown_table
 
 DEFAULT_STORE = Path("runs")
@@ -29,7 +32,7 @@ def plan(specs: list[RunSpec], store: Store) -> list[Job]:
     for spec in specs:
         if spec.key not in jobs:
             path = store.path_for(spec.name, spec.key)
-            if (path / "config.json").is_file() and key_of_run_dir(path) != spec.key:
+            if (path / CONFIG).is_file() and key_of_run_dir(path) != spec.key:
                 raise UserError(f"{path} holds a run of another config; move it out of the store {store.root}")
             jobs[spec.key] = Job(spec.key, path, attempts=read_record(path).get("attempts", []))
         jobs[spec.key].specs.append(spec)
@@ -47,7 +50,7 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
         raise UserError("--address is for --runner ray")
     specs = expand(suite)
     jobs = plan(specs, Store(store))
-    counts = {s: sum(j.status == s for j in jobs) for s in ("finished", "resumable", "failed", "new")}
+    counts = {s: sum(j.status == s for j in jobs) for s in STATUSES}
     log(f"suite {suite.name}: {len(specs)} runs of {len(jobs)} distinct configs in store {store}: "
         f"{counts['finished']} finished (reused), {counts['resumable']} to resume, "
         f"{counts['failed']} failed before (tried again), {counts['new']} new")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from acganirl.bench.keys import config_key, run_name
 from acganirl.bench.suites import Suite
 from acganirl.errors import UserError
-from acganirl.pipeline import PipelineConfig, check_pipeline_config
+from acganirl.pipeline_config import PipelineConfig, check_pipeline_config
 from acganirl.presets import preset_config
 
 

@@ -22,9 +22,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from acganirl.algorithms import VIRTUAL_ALGOS
 from acganirl.bench.records import Outcome, write_csv
 from acganirl.bench.suites import Suite
-from acganirl.experts import DEFAULT_DATA_DIR
+from acganirl.shipped_data import DEFAULT_DATA_DIR
 from acganirl.tables import markdown_table
 
 PERMUTATIONS = 100
@@ -35,8 +36,6 @@ SEED = 0
 """Seed of the draws, the permutations and the classifier."""
 FOLDER = "sample-quality"
 TITLE = "Virtual sample quality (D_vir against held-out demonstrations)"
-VIRTUAL_ALGOS = ("ac-gan-irl", "gan-irl")
-"""The algorithms that make D_vir (as :data:`acganirl.sample_quality.run_sets.VIRTUAL_ALGOS`)."""
 HEADER = ["run", "set", "status", "pairs", "MMD²", "MMD p", "classifier accuracy", "nearest-expert distance",
           "true return", "held-out expert return"]
 ID_FIELDS = ["env", "setting", "algo", "seed", "run", "set", "status", "error", "key"]

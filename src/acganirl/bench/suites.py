@@ -42,8 +42,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from acganirl.algorithms import ALGOS, GENERATOR_ALGOS
 from acganirl.errors import UserError
-from acganirl.pipeline import ALGOS
 from acganirl.presets import PRESETS
 
 
@@ -115,23 +115,23 @@ def paper_budgets(interactions_per_iteration: int = INTERACTIONS_PER_ITERATION) 
 def lr_setting(lr: float) -> Setting:
     """AC-GAN-IRL's generator (actor and critic) at learning rate ``lr``; the IRL phase keeps the preset's."""
     name = f"lr={lr:.0e}".replace("e-0", "e-")  # lr=3e-4
-    return Setting(name, {"generator.agent.actor_lr": lr, "generator.agent.critic_lr": lr}, ("ac-gan-irl",))
+    return Setting(name, {"generator.agent.actor_lr": lr, "generator.agent.critic_lr": lr}, GENERATOR_ALGOS)
 
 
 PAPER = Suite(
-    name="paper", preset="paper", algos=("ac-gan-irl", "gan-irl", "irl", "bc"), envs=PAPER_ENVS, seeds=PAPER_SEEDS,
+    name="paper", preset="paper", algos=ALGOS, envs=PAPER_ENVS, seeds=PAPER_SEEDS,
     per_env=paper_budgets(), common=PAPER_COMMON, settings=(Setting("paper"),),
     description="The paper's Tables 2-4 and 6 and Figure 3 (left): the five rows on the three MuJoCo tasks, 5 seeds.")
 
 LR = Suite(
-    name="lr", preset="paper", algos=("ac-gan-irl",), envs=PAPER_ENVS, seeds=PAPER_SEEDS,
+    name="lr", preset="paper", algos=GENERATOR_ALGOS, envs=PAPER_ENVS, seeds=PAPER_SEEDS,
     per_env=paper_budgets(), common=PAPER_COMMON, settings=tuple(lr_setting(lr) for lr in PAPER_LEARNING_RATES),
     description="The paper's Table 5 and Figure 3 (middle, right): AC-GAN-IRL's generator at three learning rates. "
                 "lr=3e-4 is the paper preset's own rate, so those runs are the paper suite's AC-GAN-IRL runs.")
 
 SMOKE_NET = {"hidden": (64, 64), "batch_size": 64}
 SMOKE = Suite(
-    name="smoke", preset="paper", algos=("ac-gan-irl", "gan-irl", "irl", "bc"), envs=("InvertedPendulum-v5",),
+    name="smoke", preset="paper", algos=ALGOS, envs=("InvertedPendulum-v5",),
     seeds=(0, 1),
     per_env={"InvertedPendulum-v5": {"total_steps": 2_000, "generator_steps": 800, "virtual_steps": 200}},
     common={"n_demos": 4, "generator.learning_starts": 200, "policy.learning_starts": 200,

@@ -16,7 +16,7 @@ def make_data(out: Path = DEFAULT_SCENE_FILE, seed: int = 0) -> None:
     """Record the highway-env scenes (highway, merge, roundabout, intersection) into one compressed file.
 
     Args:
-        out: the scene file to write (default: the embedded one, data/forecast/highway-env.npz).
+        out: the scene file to write (default: the embedded one, data/forecast/highway-env.npz in the acganirl package).
         seed: seeds every recording; the same seed gives the same file.
     """
     import time

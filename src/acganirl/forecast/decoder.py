@@ -26,6 +26,7 @@ import optax
 
 from acganirl.forecast.features import MOTION_SCALES, constant_velocity, motion_features
 from acganirl.nets import MLP
+from acganirl.optim import apply_gradients
 
 PLAN_POINTS = 12
 POSITION_SCALE = 50.0
@@ -99,8 +100,7 @@ def train_decoder(scenes, centres, cells, lengths, config: DecoderConfig, log=pr
     @jax.jit
     def update(params, opt_state, batch):
         value, grads = jax.value_and_grad(loss_fn)(params, batch)
-        updates, opt_state = optimiser.update(grads, opt_state)
-        return optax.apply_updates(params, updates), opt_state, value
+        return *apply_gradients(optimiser, params, opt_state, grads), value
 
     rng = np.random.default_rng(config.seed)
     n = len(target)

@@ -41,8 +41,8 @@ from acganirl.forecast.model import RewardTrainConfig, train_reward
 from acganirl.forecast.scenes import SPLITS, SceneSet, load_scene_splits, split_by_episode
 from acganirl.forecast.virtual import VirtualConfig, virtual_plans
 from acganirl.rundir import RunDir, atomic_write_bytes, write_json
+from acganirl.shipped_data import DEFAULT_SCENE_FILE
 
-DEFAULT_SCENE_FILE = Path(__file__).resolve().parents[3] / "data" / "forecast" / "highway-env.npz"
 DEFAULT_EXTENTS = {
     "highway-env": (-30.0, 145.0, -40.0, 60.0),
     "nuscenes": (-10.0, 40.0, -25.0, 25.0),

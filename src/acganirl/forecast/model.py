@@ -30,6 +30,7 @@ import optax
 from acganirl.errors import NonFiniteLoss
 from acganirl.forecast.planning import plan_log_likelihood
 from acganirl.grid.reward_models import patches
+from acganirl.optim import apply_gradients
 from acganirl.rundir import CsvLog
 
 HISTORY_FIELDS = ("step", "epoch", "train_nll", "val_nll", "scenes_per_s", "wall_s")
@@ -110,8 +111,7 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
     @jax.jit
     def update(params, opt_state, batch):
         value, grads = jax.value_and_grad(loss_fn)(params, *batch)
-        updates, opt_state = optimiser.update(grads, opt_state)
-        return optax.apply_updates(params, updates), opt_state, value
+        return *apply_gradients(optimiser, params, opt_state, grads), value
 
     evaluate = jax.jit(loss_fn)
     rng = np.random.default_rng(config.seed)

@@ -1,8 +1,7 @@
 """AC-GAN virtual expert plans for forecasting: the DDPG generator acts in the scenes' grid MDPs.
 
-The generator is the same machinery as the MuJoCo and grid-world ones (a
-:class:`~acganirl.rl.learner.Learner` whose reward is a discriminator's,
-:class:`~acganirl.adversarial.generator_reward.DiscriminatorReward`). It acts in
+The generator is the MuJoCo and grid-world one (:mod:`acganirl.adversarial.ac_generator`:
+DDPG on the reward of a discriminator trained beside it). It acts in
 :class:`SceneGridEnv`: each episode is a training scene's grid MDP
 (:mod:`.planning`), starting in the target's cell; the observation is the encoder
 inputs (:mod:`.features`) of the current cell and of its four neighbours (zeros off
@@ -16,9 +15,8 @@ scenes' grid paths, from the generator's.
 After adversarial training, the deterministic actor mu_theta plans once in every
 training scene; a plan that has not ended after T moves ends there, and a plan that comes
 back to a cell it has visited is cut back to its first visit (:func:`remove_loops`): the
-deterministic actor tends to dither around its goal (highway-env, 40,000 steps, seed 0:
-the median plan ran to the horizon; without its loops it makes 16 moves, the experts 17,
-and ends 3.3 cells from the expert's end cell on average). These virtual
+deterministic actor tends to dither around its goal until the horizon (BENCHMARKS.md,
+"Measurements behind the defaults"). These virtual
 plans join the real ones in reward training (:mod:`.model`), each with weight
 ``virtual_weight``. Every generator step is an interaction with a scene's *grid MDP*
 (known dynamics, no simulator), counted and reported.
@@ -31,13 +29,12 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import numpy as np
 
+from acganirl.adversarial.ac_generator import train_generator, virtual_episodes
 from acganirl.adversarial.discriminator import DiscriminatorConfig
-from acganirl.adversarial.generator_reward import DiscriminatorReward, GeneratorRewardConfig
+from acganirl.adversarial.generator_reward import GeneratorRewardConfig
 from acganirl.config import AgentConfig, TrainConfig
-from acganirl.envs import InteractionCounter
 from acganirl.forecast.grid import END, MOVES, N_ACTIONS, padded_plans
 from acganirl.grid.encoding import MovePairScaler, move_code
-from acganirl.rl.learner import Learner
 
 
 def _forecast_ddpg() -> TrainConfig:
@@ -59,11 +56,11 @@ class VirtualConfig:
     train: TrainConfig = field(default_factory=_forecast_ddpg)
     """DDPG of the generator; ``total_steps`` is its budget in grid-MDP interactions. Exploration noise
     0.8 of the half-range, as the grid world's generator (the argmax of a saturated tanh output
-    rarely changes under smaller noise); discount 0.9 (0.95 with the logit reward let Q grow to 480)."""
+    rarely changes under smaller noise); discount 0.9 (0.95 with the logit reward let Q grow without bound)."""
     reward: GeneratorRewardConfig = field(default_factory=_forecast_discriminator)
     """D: (128, 128) LeakyReLU, gradient penalty 1, 50 steps per generator update call, as on the grid; the
     generator's reward is D's logit (``airl``), which can be negative: with GAIL's softplus every step pays
-    more than END, and the generator never ended a plan (20,000 steps: every plan ran to the horizon)."""
+    more than END, and the generator never ends a plan."""
 
 
 def cell_observations(inputs, cell: int, size: int) -> np.ndarray:
@@ -145,27 +142,14 @@ def virtual_plans(inputs, cells, actions, start_cell: int, horizon: int, config:
     """Train the generator on the expert plans; return (virtual cells, actions, lengths) per scene, and its costs."""
     pairs = expert_pairs(inputs, cells, actions, horizon)
     scaler = MovePairScaler.from_data(pairs["obs"], -np.ones(N_ACTIONS), np.ones(N_ACTIONS))
-    counter = InteractionCounter()
     make_env = lambda: SceneGridEnv(inputs, start_cell, horizon)  # noqa: E731
-    learner = Learner(config.train.replace(seed=seed), env=make_env,
-                      reward_learner=DiscriminatorReward(config.reward, pairs, scaler, seed), counter=counter)
-    result = learner.run()
-    training = counter.count
-    policy = learner.policy()
-    env = counter.wrap(make_env())
+    learner, result = train_generator(config.train, config.reward, pairs, scaler, seed, env=make_env)
+    counter, training = learner.counter, learner.counter.count
     paths, moves = [], []
-    for scene in range(len(inputs)):
-        obs, info = env.reset(options={"scene": scene})
-        path, taken = [info["cell"]], []
-        while True:
-            obs, _, terminated, truncated, info = env.step(policy(obs))
-            if terminated:
-                break
-            path.append(info["cell"])
-            taken.append(info["action"])
-            if truncated:
-                break
-        path, taken = remove_loops(path, taken)
+    for episode in virtual_episodes(learner, make_env, options=[{"scene": scene} for scene in range(len(inputs))]):
+        made = [info for info in episode["infos"][1:] if info["action"] != END]  # padded_plans adds the END
+        path, taken = remove_loops([episode["infos"][0]["cell"]] + [info["cell"] for info in made],
+                                   [info["action"] for info in made])
         paths.append(path)
         moves.append(taken)
     info = {"generator_interactions": training, "virtual_interactions": counter.count - training,

@@ -1,10 +1,8 @@
 """AC-GAN-IRL's virtual experts on the grid: the MuJoCo pipeline's AC generator, acting in :class:`GridWorldEnv`.
 
-The same building blocks as :meth:`acganirl.pipeline.Pipeline.run_generator`, not copies:
-a :class:`~acganirl.rl.learner.Learner` (DDPG, paper Alg. 1) whose reward learner is a
-:class:`~acganirl.adversarial.generator_reward.DiscriminatorReward` (Alg. 2's first
-loop: D trained beside the generator against the demonstrations' (s, a) pairs).
-Grid specifics are only in the inputs:
+The generator is :mod:`acganirl.adversarial.ac_generator`'s, as in the MuJoCo pipeline:
+DDPG (paper Alg. 1) on the reward of a discriminator D trained beside it against the
+demonstrations' (s, a) pairs (Alg. 2's first loop). Grid specifics are only in the inputs:
 
 * expert pairs: each demonstration step's (cell observation, move code) (:mod:`.encoding`);
   the observation is the cell's position, or (``observation="features"``) the cell features
@@ -34,15 +32,14 @@ from typing import Literal
 import jax.numpy as jnp
 import numpy as np
 
+from acganirl.adversarial.ac_generator import train_generator, virtual_episodes
 from acganirl.adversarial.discriminator import DiscriminatorConfig
 from acganirl.adversarial.generator_reward import DiscriminatorReward, GeneratorRewardConfig
 from acganirl.config import AgentConfig, TrainConfig
-from acganirl.envs import InteractionCounter
 from acganirl.grid.encoding import N_MOVES, MovePairScaler, move_code, observation_table
 from acganirl.grid.env import GridWorldEnv
 from acganirl.grid.experts import Trajectories
 from acganirl.grid.mdp import OFF_GRID_PENALTY, PAPER_DISCOUNT, GridMDP
-from acganirl.rl.learner import Learner
 
 
 def _grid_ddpg() -> TrainConfig:
@@ -64,13 +61,12 @@ class ACGeneratorConfig:
     train: TrainConfig = field(default_factory=_grid_ddpg)
     """DDPG of the generator; ``total_steps`` is its adversarial training budget in interactions.
     Small (64, 64) networks, the paper's discount 0.9, only a final evaluation, and Gaussian exploration
-    of 0.8 of the half-range: the actor's tanh output saturates at +-1, and noise of 0.3 or 0.5 then
-    rarely changes its argmax, so a generator that bumps into the border kept doing so (30 x 30, seed 0)."""
+    of 0.8 of the half-range: the actor's tanh output saturates at +-1, and smaller noise rarely changes
+    its argmax, so a generator that bumps into the border keeps doing so (BENCHMARKS.md, "Measurements behind the defaults")."""
     reward: GeneratorRewardConfig = field(default_factory=_grid_discriminator)
-    """D: (64, 64) LeakyReLU, gail reward softplus(l), 50 steps per policy update call, gradient penalty 1.
-    The MuJoCo default penalty 10 kept D so smooth in the cell that its best move was the same over
-    most of the grid (position observations, noise 0.5, generator seeds 0-2 on the seed-0 map: mean D_vir
-    return -9 with 10, 21 with 1; the experts' from the same starts: 30)."""
+    """D: (64, 64) LeakyReLU, gail reward softplus(l), 50 steps per policy update call, gradient penalty 1:
+    the MuJoCo default penalty 10 keeps D so smooth in the cell that its best move is the same over most
+    of the grid (BENCHMARKS.md, "Measurements behind the defaults")."""
     train_starts: Literal["uniform", "demos"] = "demos"
     """Start cells of the generator's episodes: the demonstrations' (so that the expert's state-action
     distribution is one the generator can match, GAIL's fixed point), or any cell."""
@@ -81,8 +77,7 @@ class ACGeneratorConfig:
     """What the generator and D see of a cell: the features of it and its neighbours, or its position only.
     With the position only, nothing tells the generator where the scattered rewarding cells lie away from
     the demonstrations: its D_vir from uniform starts all head for the goal disc, and MaxEnt IRL then
-    recovers a worse reward than from the demonstrations alone (30 x 30, seeds 0-2: EVD 1.4-3.6 against
-    0.6-0.8; so did DDPG trained on the *true* reward, seeds 0-1: EVD 1.1-1.4). With the features its D_vir
+    recovers a worse reward than from the demonstrations alone (BENCHMARKS.md, "Measurements behind the defaults"). With the features its D_vir
     hovers at the scattered cells near its starts, as the experts do."""
     known_move_penalty: bool = True
     """Add the known -1 of a move off the grid to D's reward (module docstring)."""
@@ -102,19 +97,10 @@ def expert_pairs(observations, demos: Trajectories) -> dict[str, np.ndarray]:
     return {"obs": observations[states[:, :-1].reshape(-1)], "actions": move_code(actions).reshape(-1, N_MOVES)}
 
 
-def run_actor(policy, env: GridWorldEnv, starts) -> Trajectories:
-    """The deterministic ``policy`` (obs -> action) for one episode of L - 1 moves from each start cell."""
-    states, moves = [], []
-    for start in np.asarray(starts):
-        obs, info = env.reset(options={"start_cell": int(start)})
-        cells, taken = [info["cell"]], []
-        truncated = False
-        while not truncated:
-            obs, _, _, truncated, info = env.step(policy(obs))
-            cells.append(info["cell"])
-            taken.append(info["move"])
-        states.append(cells)
-        moves.append(taken)
+def cell_trajectories(episodes: list[dict]) -> Trajectories:
+    """Rollouts in :class:`GridWorldEnv` (:func:`~acganirl.rollout.rollout`) as their visited cells and moves."""
+    states = [[info["cell"] for info in e["infos"]] for e in episodes]
+    moves = [[info["move"] for info in e["infos"][1:]] for e in episodes]
     return Trajectories(states=np.asarray(states, np.int32), actions=np.asarray(moves, np.int32))
 
 
@@ -135,15 +121,13 @@ def ac_virtual_experts(mdp: GridMDP, cell_reward, demos: Trajectories, n_virtual
     observations = observation_table(mdp, config.observation, features)
     pairs = expert_pairs(observations, demos)
     scaler = MovePairScaler.from_data(pairs["obs"], -np.ones(N_MOVES), np.ones(N_MOVES))
-    counter = InteractionCounter()
     reward_type = PenalisedDiscriminatorReward if config.known_move_penalty else DiscriminatorReward
     make_env = lambda: GridWorldEnv(mdp, cell_reward, length, env_starts, observations)  # noqa: E731
-    learner = Learner(config.train.replace(seed=seed), env=make_env,
-                      reward_learner=reward_type(config.reward, pairs, scaler, seed), counter=counter)
-    result = learner.run()
-    training = counter.count
-    env = counter.wrap(make_env())
-    virtual = run_actor(learner.policy(), env, virtual_start_cells(mdp, demos, n_virtual, config.virtual_starts, seed))
+    learner, result = train_generator(config.train, config.reward, pairs, scaler, seed, env=make_env,
+                                      reward_type=reward_type)
+    counter, training = learner.counter, learner.counter.count
+    starts = virtual_start_cells(mdp, demos, n_virtual, config.virtual_starts, seed)
+    virtual = cell_trajectories(virtual_episodes(learner, make_env, options=[{"start_cell": int(s)} for s in starts]))
     info = {"interactions": counter.count, "training_interactions": training,
             "virtual_interactions": counter.count - training, "wall_time_s": result.wall_time_s,
             "actor_eval_return": result.final_eval_return,

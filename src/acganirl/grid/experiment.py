@@ -40,6 +40,7 @@ import jax
 import numpy as np
 
 from acganirl.adversarial.gan import GANConfig
+from acganirl.algorithms import IRL_ALGOS, algorithm
 from acganirl.config import to_dict
 from acganirl.errors import UserError
 from acganirl.grid.ac_generator import ACGeneratorConfig, ac_virtual_experts
@@ -56,7 +57,8 @@ from acganirl.grid.sequences import mix, valid_steps
 from acganirl.grid.soft_planning import soft_value_map
 from acganirl.rundir import RunDir, write_json
 
-ALGOS = ("ac-gan-irl", "gan-irl", "irl")
+ALGOS = IRL_ALGOS
+"""The grid runs the IRL algorithms (behaviour cloning has no grid counterpart)."""
 
 
 @dataclass(frozen=True)
@@ -116,20 +118,21 @@ def check_grid_config(config: GridRunConfig) -> None:
     """One-line errors for settings the run cannot use, before anything is written."""
     if config.algo not in ALGOS:
         raise UserError(f"unknown algorithm {config.algo!r}: choose one of {', '.join(ALGOS)}")
+    source = algorithm(config.algo).virtual_source
     if config.size < 2:
         raise UserError(f"grid size must be at least 2, got {config.size}")
     if config.n_demos < 1 or config.length < 2:
         raise UserError(f"need at least 1 demonstration of at least 2 cells, got {config.n_demos} of {config.length}")
     if config.maxent.iterations < 1 or not config.maxent.learning_rate > 0:
         raise UserError("MaxEnt IRL needs at least 1 iteration and a positive learning rate")
-    if config.algo != "irl":
+    if source is not None:
         if config.n_virtual < 1:
             raise UserError(f"{config.algo} needs at least 1 virtual trajectory, got {config.n_virtual}")
         if not 0.0 <= config.virtual_share <= 1.0:
             raise UserError(f"the virtual share must lie in [0, 1], got {config.virtual_share}")
-    if config.algo == "ac-gan-irl" and config.generator.train.total_steps < 1:
+    if source == "ac-generator" and config.generator.train.total_steps < 1:
         raise UserError(f"the AC generator needs a positive budget, got {config.generator.train.total_steps}")
-    if config.algo == "gan-irl" and config.gan.steps < 1:
+    if source == "noise-gan" and config.gan.steps < 1:
         raise UserError(f"the noise GAN needs at least 1 step, got {config.gan.steps}")
 
 
@@ -152,10 +155,11 @@ def run_gridworld(config: GridRunConfig, run_dir: str | Path, overwrite: bool = 
 
     virtual, generator = None, {"interactions": 0}
     t = time.perf_counter()
-    if config.algo == "ac-gan-irl":
+    source = algorithm(config.algo).virtual_source
+    if source == "ac-generator":
         virtual, generator = ac_virtual_experts(mdp, true_reward, demos, config.n_virtual, config.generator,
                                                 config.seed, features)
-    elif config.algo == "gan-irl":
+    elif source == "noise-gan":
         virtual, generator = gan_virtual_experts(mdp, demos, config.n_virtual, config.gan, config.seed)
     wall["generator"] = time.perf_counter() - t
 

@@ -5,8 +5,8 @@ Where several actions are optimal (within ``tie_tolerance`` of max_a Q*) it pick
 one of them uniformly at random at every step (``ties="random"``, the default), or
 always the lowest-numbered one (``ties="first"``); both are optimal policies, but
 fixed tie-breaking makes every expert take the same corridor and hover over the
-same two goal cells, which MaxEnt IRL then reads as reward (Pearson 0.22 against
-0.76 for random ties, tabular, 200 trajectories on the 10 x 10 map of seed 0).
+same two goal cells, which MaxEnt IRL then reads as reward (BENCHMARKS.md,
+"Measurements behind the defaults").
 A trajectory of L cells is the state sequence s_0 .. s_{L-1} and the L - 1 actions
 between them, ``states[i, t + 1] = next_state[states[i, t], actions[i, t]]``. The
 paper's setting is 10 trajectories of 50 cells (Sec. IV.B).

@@ -15,8 +15,7 @@ cell at (row, col) on an N x N grid, the channels are, in order:
 
 The goal's radius is not a feature: the network has to find where the reward
 stops. exp(-d) rather than d itself: the reward changes near the objects, and
-there the proximity changes most (deep MaxEnt reached Pearson 0.92-0.97 against
-0.90-0.97 with d / N on the recovery tests' 10 x 10 maps, seeds 0-3). A loaded
+there the proximity changes most. A loaded
 map has no objects, so it has no features (use the tabular model).
 """
 

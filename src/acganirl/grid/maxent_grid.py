@@ -30,6 +30,7 @@ from acganirl.grid.mdp import GridMDP
 from acganirl.grid.reward_models import make_reward_model
 from acganirl.grid.soft_planning import (VisitationWeighting, demo_counts, demo_visitation, expected_counts,
                                          soft_value_iteration, trajectory_log_likelihood)
+from acganirl.optim import apply_gradients
 
 
 @dataclass(frozen=True)
@@ -93,10 +94,9 @@ def make_maxent_trainer(mdp: GridMDP, config: MaxEntGridConfig = MaxEntGridConfi
             soft = soft_value_iteration(mdp, reward, length, config.unroll)
             ascent = demo - expected_counts(mdp, soft.policy, start, config.weighting, config.unroll)
             (grads,) = pullback(-ascent)  # optax minimises: descend the negative log-likelihood
-            updates, opt_state = optimizer.update(grads, state.opt_state, state.params)
             metrics = (trajectory_log_likelihood(mdp, reward, soft.values, trajectories, weights, config.weighting),
                        jnp.abs(ascent).sum())
-            return _TrainState(optax.apply_updates(state.params, updates), opt_state), metrics
+            return _TrainState(*apply_gradients(optimizer, state.params, state.opt_state, grads)), metrics
 
         params = model.init(jax.random.PRNGKey(config.seed))
         state = _TrainState(params, optimizer.init(params))

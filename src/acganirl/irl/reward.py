@@ -14,8 +14,8 @@ ascending the eq. 24 surrogate (:func:`~acganirl.irl.maxent.maxent_surrogate`) o
 The importance-weighting unit is the **transition**. Over 1000-step trajectories,
 trajectory weights exp(sum_t r_t - sum_t log pi_t) differ by hundreds of nats and
 collapse onto one trajectory (effective sample size 1); transition weights
-softmax_j(r_j - log pi_j) over a batch keep more (logged as ``reward_ess``; 3 to 253 of
-256 on Pendulum-v1, but falling from 250 to 2 on HalfCheetah-v5, BENCHMARKS.md). The price: the state distribution of the
+softmax_j(r_j - log pi_j) over a batch keep more (logged as ``reward_ess``; it can still
+fall to a few pairs on high-dimensional tasks, BENCHMARKS.md). The price: the state distribution of the
 samples is treated as the one the reward's partition function integrates over,
 so r_phi learns log pi_E(a|s) plus a state term log d_E(s) / d_pi(s), the
 density-ratio view that also underlies adversarial IRL.
@@ -41,7 +41,6 @@ same cross-entropy without log q: the adversarial-imitation reward, not a MaxEnt
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Literal, Sequence
 
 import flax.linen as nn
@@ -52,10 +51,14 @@ import optax
 from flax import struct
 
 from acganirl.adversarial.discriminator import gradient_penalty
+from acganirl.config import MaxEntConfig
 from acganirl.irl.maxent import (effective_sample_size, importance_weights, maxent_discriminator_loss,
                                  maxent_surrogate)
 from acganirl.nets import MLP
+from acganirl.optim import apply_gradients, load_trainer_state, trainer_state_dict
 from acganirl.pairs import PairScaler, sample_rows
+from acganirl.rl.buffer import ReplayBuffer
+from acganirl.rl.noise import LogProbFn
 
 
 class RewardNet(nn.Module):
@@ -70,51 +73,6 @@ class RewardNet(nn.Module):
         x = obs if self.state_only else jnp.concatenate([obs, action], axis=-1)
         r = MLP(self.hidden, 1)(x)[..., 0]
         return jax.nn.softplus(r) if self.output == "softplus" else r
-
-
-@dataclass(frozen=True)
-class MaxEntConfig:
-    """The reward network r_phi and its MaxEnt IRL updates."""
-
-    hidden: tuple[int, ...] = (256, 256)
-    """Widths of the reward network's ReLU layers."""
-    output: Literal["softplus", "linear"] = "softplus"
-    """softplus: r_phi >= 0 (a survival bias on terminating tasks); linear: unbounded."""
-    state_only: bool = False
-    """Reward on s alone instead of (s, a)."""
-    lr: float = 3e-4
-    """Adam learning rate of r_phi."""
-    batch_size: int = 256
-    """Expert pairs (real plus virtual) and sampled pairs per step, each."""
-    steps_per_update: int = 10
-    """Reward steps per policy update call: with ``train_every = 1000`` policy steps per call, 100 policy
-    steps per reward step ("lazy" policy optimisation: the policy never fully re-solves the MDP)."""
-    l2: float = 1e-3
-    """Penalty on mean(r^2) over both batches."""
-    grad_penalty: float = 0.0
-    """Weight of E[(|grad_x r(x)| - 1)^2] on interpolates of expert and sampled pairs (as D's); 0 turns it off.
-    Without it, once the policy's samples and the demonstrations stop overlapping, r_phi can grow without
-    bound on the expert pairs and sit at the softplus floor everywhere the policy goes (HalfCheetah-v5:
-    expert reward mean 250, sample mean 0.08 after 46k steps); weight 10 bounds it (5.4 against 1.0) but
-    did not make HalfCheetah learn with eq. 24's weights, and on InvertedPendulum-v5 it kept r_phi from
-    separating expert and sampled pairs at all (1.25 against 1.16 after 20k steps, returns near 50). Off by
-    default; the tuned HalfCheetah-v5 preset pairs weight 10 with the ``logistic`` objective, as D's."""
-    objective: Literal["importance", "discriminator", "logistic"] = "importance"
-    """importance: eq. 24's softmax weights over sampled pairs; discriminator: the binary cross-entropy of
-    sigmoid(r - log q), eq. 24 under the mixture proposal (p_phi + q) / 2 (module docstring); logistic: the
-    cross-entropy of sigmoid(r) with no density, so r learns log d_E(s, a) / d_pi(s, a) (the adversarial
-    imitation reward; not an estimator of eq. 22)."""
-    warmup_steps: int = 1000
-    """With ``warm_start`` (ac-gan-irl): r_phi's steps against the generator's replay before pi_k's first step."""
-    mix_ratio: float = 1.0
-    """Virtual expert pairs per real one in each expert batch (0: real only)."""
-    sample_window: int | None = None
-    """Sampled pairs come from this many most recent transitions of the policy's buffer (recent policies);
-    None: the whole buffer. Over the whole buffer, the early uniform-action samples (log-density
-    -sum log(high - low)) outweigh the Gaussian policy's (higher by about 5 nats in 6 dimensions) by e^5
-    in the weights, so in high dimensions the reward is pushed down mostly where the policy no longer
-    goes. A window of 10,000 did not make HalfCheetah-v5 learn either; the default is the setting the
-    learning tests validate."""
 
 
 @struct.dataclass
@@ -161,9 +119,8 @@ class MaxEntReward:
                  virtual: dict[str, np.ndarray] | None = None):
         self.config = config
         self.scaler = scaler
-        scale = lambda d: {"obs": np.asarray(scaler.obs(d["obs"]), np.float32),  # noqa: E731
-                           "actions": np.asarray(scaler.actions(d["actions"]), np.float32),
-                           "raw_obs": np.asarray(d["obs"], np.float32), "raw_actions": np.asarray(d["actions"], np.float32)}
+        scale = lambda d: {**scaler.pairs(d), "raw_obs": np.asarray(d["obs"], np.float32),  # noqa: E731
+                           "raw_actions": np.asarray(d["actions"], np.float32)}
         self.real = scale(real)
         self.virtual = scale(virtual) if virtual is not None and len(virtual["obs"]) and config.mix_ratio > 0 else None
         n_virtual = round(config.batch_size * config.mix_ratio / (1 + config.mix_ratio)) if self.virtual else 0
@@ -191,8 +148,7 @@ class MaxEntReward:
             key, sub = jax.random.split(state.key)
             loss = lambda p: maxent_loss(self.net, cfg, p, *batches, sub)  # noqa: E731
             grads, metrics = jax.grad(loss, has_aux=True)(state.params)
-            updates, opt_state = self.tx.update(grads, state.opt_state, state.params)
-            return RewardState(optax.apply_updates(state.params, updates), opt_state, key), metrics
+            return RewardState(*apply_gradients(self.tx, state.params, state.opt_state, grads), key), metrics
 
         state, metrics = jax.lax.scan(step, state, (expert, samples))
         return state, jax.tree.map(jnp.mean, metrics)
@@ -204,35 +160,26 @@ class MaxEntReward:
             batch = {k: np.concatenate([batch[k], virtual[k]], axis=1) for k in batch}
         return batch
 
-    def expert_log_probs(self, learner, batch: dict[str, np.ndarray]) -> np.ndarray:
-        """log pi_k(a_E | s_E) of the learner's current behaviour policy at demonstration pairs (raw units)."""
-        agent, obs, actions = learner.agent, batch["raw_obs"], batch["raw_actions"]
-        if learner.t < learner.config.learning_starts:
-            return np.full(actions.shape[:-1], -np.sum(np.log(agent.high - agent.low)), np.float32)
-        mean = learner.policy()(obs.reshape(-1, obs.shape[-1])).reshape(actions.shape)
-        return learner.noise.log_prob_batch(actions - mean).astype(np.float32)
+    def expert_log_probs(self, log_prob: LogProbFn, batch: dict[str, np.ndarray]) -> np.ndarray:
+        """log pi_k(a_E | s_E) of the current behaviour policy ``log_prob`` at demonstration pairs (raw units)."""
+        return log_prob(batch["raw_obs"], batch["raw_actions"])
 
-    def update(self, learner) -> dict[str, float]:
+    def update(self, buffer: ReplayBuffer, log_prob: LogProbFn | None = None) -> dict[str, float]:
+        """``steps_per_update`` steps on expert batches against the recent ``buffer``; ``log_prob`` is the
+        behaviour policy's density, read by the ``discriminator`` objective only."""
         n = self.config.steps_per_update
-        buffer = learner.buffer
         window = self.config.sample_window or buffer.size
         replay = buffer.gather(buffer.sample_recent_indices(self.rng, (n, self.config.batch_size), window))
-        samples = {"obs": np.asarray(self.scaler.obs(replay["obs"]), np.float32),
-                   "actions": np.asarray(self.scaler.actions(replay["actions"]), np.float32),
-                   "log_probs": replay["log_probs"]}
+        samples = {**self.scaler.pairs(replay), "log_probs": replay["log_probs"]}
         expert = self.expert_batch(n)
-        expert["log_probs"] = (self.expert_log_probs(learner, expert) if self.config.objective == "discriminator"
+        expert["log_probs"] = (self.expert_log_probs(log_prob, expert) if self.config.objective == "discriminator"
                                else np.zeros(expert["actions"].shape[:-1], np.float32))
         expert = {k: expert[k] for k in ("obs", "actions", "log_probs")}
         self.state, metrics = self._update(self.state, expert, samples)
         return {k: float(v) for k, v in jax.device_get(metrics).items()}
 
     def state_dict(self) -> dict:
-        return {"params": jax.device_get(self.state.params), "opt_state": jax.device_get(self.state.opt_state),
-                "key": np.asarray(jax.random.key_data(self.state.key)), "rng": self.rng.bit_generator.state}
+        return trainer_state_dict(self.state, self.rng)
 
     def load_state_dict(self, state: dict) -> None:
-        to_jax = lambda tree: jax.tree.map(jnp.asarray, tree)  # noqa: E731
-        self.state = RewardState(to_jax(state["params"]), to_jax(state["opt_state"]),
-                                 jax.random.wrap_key_data(jnp.asarray(state["key"])))
-        self.rng.bit_generator.state = state["rng"]
+        self.state = load_trainer_state(self.state, state, self.rng)

@@ -25,6 +25,7 @@ from flax import struct
 
 from acganirl.config import AgentConfig
 from acganirl.nets import Actor, CriticEnsemble
+from acganirl.optim import apply_gradients
 from acganirl.rl.normalizer import normalize
 
 RewardFn = Callable[[Any, jax.Array, jax.Array, jax.Array], jax.Array]
@@ -129,14 +130,12 @@ class DDPG:
     def _critic_step(self, state: ActorCriticState, batch, obs_stats):
         key, sub = jax.random.split(state.key)
         grads, metrics = jax.grad(self.critic_loss, has_aux=True)(state.critic_params, state, batch, sub, obs_stats)
-        updates, critic_opt = self.critic_tx.update(grads, state.critic_opt, state.critic_params)
-        critic_params = optax.apply_updates(state.critic_params, updates)
+        critic_params, critic_opt = apply_gradients(self.critic_tx, state.critic_params, state.critic_opt, grads)
         return state.replace(critic_params=critic_params, critic_opt=critic_opt, key=key), metrics
 
     def _actor_step(self, state: ActorCriticState, batch, obs_stats):
         loss, grads = jax.value_and_grad(self.actor_loss)(state.actor_params, state.critic_params, batch, obs_stats)
-        updates, actor_opt = self.actor_tx.update(grads, state.actor_opt, state.actor_params)
-        actor_params = optax.apply_updates(state.actor_params, updates)
+        actor_params, actor_opt = apply_gradients(self.actor_tx, state.actor_params, state.actor_opt, grads)
         tau = self.config.tau
         return (
             state.replace(

@@ -21,8 +21,10 @@ bit for bit.
 from __future__ import annotations
 
 import dataclasses
+import shutil
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable, Protocol
 
 import gymnasium as gym
@@ -30,12 +32,13 @@ import jax
 import numpy as np
 from tqdm.auto import tqdm
 
+from acganirl import run_files
 from acganirl.config import TrainConfig, from_dict, to_dict
 from acganirl.envs import EVAL_SEED_OFFSET, InteractionCounter, evaluate, make_env, space_dims
 from acganirl.errors import NonFiniteLoss, UserError
 from acganirl.rl.buffer import ReplayBuffer
 from acganirl.rl.ddpg import DDPG, ActorCriticState, RewardFn
-from acganirl.rl.noise import make_noise
+from acganirl.rl.noise import LogProbFn, make_noise, uniform_log_prob
 from acganirl.rl.normalizer import RunningNormalizer
 from acganirl.rl.policy import HostActor
 from acganirl.rundir import CsvLog, RunDir
@@ -51,8 +54,9 @@ LOSS_FIELDS = ["interactions", "learner_steps", "critic_loss", "actor_loss", "q_
 class RewardLearner(Protocol):
     """A reward trained beside the policy from the learner's replay buffer.
 
-    The learner calls ``update(learner)`` before each policy update call and
-    relabels the policy's batch with ``reward_fn(params, obs, action, next_obs)``.
+    The learner calls ``update(buffer, log_prob)`` before each policy update call, with its
+    replay buffer and :meth:`Learner.behaviour_log_prob`, and relabels the policy's batch
+    with ``reward_fn(params, obs, action, next_obs)``.
     """
 
     metric_names: tuple[str, ...]
@@ -60,7 +64,7 @@ class RewardLearner(Protocol):
 
     def reward_fn(self, params, obs, action, next_obs): ...
 
-    def update(self, learner: "Learner") -> dict[str, float]: ...
+    def update(self, buffer: ReplayBuffer, log_prob: LogProbFn | None = None) -> dict[str, float]: ...
 
     def state_dict(self) -> dict: ...
 
@@ -163,9 +167,9 @@ class Learner:
         self.metrics = self.episodes_log = self.losses_log = self.tb = None
         if run_dir is not None:
             self.run_dir = RunDir.open_existing(run_dir) if _resume else RunDir.create(run_dir, to_dict(config), overwrite)
-            self.metrics = CsvLog(self.run_dir.path / "metrics.csv", METRIC_FIELDS + extra)
-            self.episodes_log = CsvLog(self.run_dir.path / "episodes.csv", EPISODE_FIELDS)
-            self.losses_log = CsvLog(self.run_dir.path / "losses.csv", LOSS_FIELDS + extra)
+            self.metrics = CsvLog(self.run_dir.path / run_files.METRICS, METRIC_FIELDS + extra)
+            self.episodes_log = CsvLog(self.run_dir.path / run_files.EPISODES, EPISODE_FIELDS)
+            self.losses_log = CsvLog(self.run_dir.path / run_files.LOSSES, LOSS_FIELDS + extra)
         self.obs = self._reset_episode()
 
     # --- construction from a run directory ------------------------------------------------
@@ -181,6 +185,19 @@ class Learner:
         learner = cls(config, env=env, run_dir=run_dir, _resume=True, **kwargs)
         learner.load_state_dict(checkpoint)
         return learner
+
+    @classmethod
+    def resume_or_start(cls, config: TrainConfig, run_dir: str | None = None, **kwargs) -> "Learner":
+        """The run in ``run_dir`` resumed from its checkpoint when it has one, else a fresh run of ``config``.
+
+        A ``run_dir`` without a checkpoint (a run stopped before its first one) is deleted and
+        started again; without ``run_dir`` the run keeps nothing on disk.
+        """
+        if run_dir is not None and (Path(run_dir) / RunDir.CHECKPOINT).exists():
+            return cls.resume(str(run_dir), **kwargs)
+        if run_dir is not None and Path(run_dir).exists():
+            shutil.rmtree(run_dir)
+        return cls(config, run_dir=None if run_dir is None else str(run_dir), **kwargs)
 
     def extend(self, total_steps: int) -> None:
         """Raise the budget to ``total_steps``, so that :meth:`run` goes on from where it ended.
@@ -227,10 +244,21 @@ class Learner:
         """
         if self.t < self.config.learning_starts:
             action = self.rng.uniform(self.agent.low, self.agent.high).astype(np.float32)
-            return action, float(-np.sum(np.log(self.agent.high - self.agent.low)))
+            return action, uniform_log_prob(self.agent.low, self.agent.high)
         noise = self.noise(self.rng)
         action = np.clip(self.policy()(obs) + noise, self.agent.low, self.agent.high).astype(np.float32)
         return action, self.noise.log_prob(noise)
+
+    def behaviour_log_prob(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """log pi(a|s) of the current behaviour policy (:meth:`_explore`) at any pairs, e.g. demonstrations.
+
+        Batched over the leading dims of ``obs`` [..., D] and ``actions`` [..., A] (raw units):
+        uniform before ``learning_starts``, else the noise's density of a - mu(s), unclipped.
+        """
+        if self.t < self.config.learning_starts:
+            return np.full(actions.shape[:-1], uniform_log_prob(self.agent.low, self.agent.high), np.float32)
+        mean = self.policy()(obs.reshape(-1, obs.shape[-1])).reshape(actions.shape)
+        return self.noise.log_prob_batch(actions - mean).astype(np.float32)
 
     # --- the loop ------------------------------------------------------------------------------
     def _reset_episode(self, update_stats: bool = True):
@@ -272,7 +300,7 @@ class Learner:
         """The reward learner's update, then one jitted call of ``n_critic_steps`` policy gradient steps."""
         reward_metrics = {}
         if self.reward_learner is not None:
-            reward_metrics = self.reward_learner.update(self)
+            reward_metrics = self.reward_learner.update(self.buffer, self.behaviour_log_prob)
             self.reward_params = self.reward_learner.params
         shape = self.agent.batch_shape(n_critic_steps)
         batch = self.buffer.sample(self.rng, shape)
@@ -325,7 +353,7 @@ class Learner:
         if self.run_dir is not None:
             from tensorboardX import SummaryWriter
 
-            self.tb = SummaryWriter(str(self.run_dir.path / "tb"))
+            self.tb = SummaryWriter(str(self.run_dir.path / run_files.TENSORBOARD))
         start, start_t = time.perf_counter(), self.t
         self._run_start = start
         bar = tqdm(total=cfg.total_steps, initial=self.t, unit="step", disable=not cfg.progress,

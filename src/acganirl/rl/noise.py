@@ -1,12 +1,24 @@
-"""Exploration noise on the host: the paper's "random process N" (Alg. 1).
+"""Exploration noise on the host: the paper's "random process N" (Alg. 1), and the behaviour densities.
 
 Both processes draw from a numpy ``Generator`` that the run owns and
 checkpoints, and scale by the action half-range, so ``scale`` is unit-free.
+Before learning starts the behaviour policy is uniform on the action box
+(:func:`uniform_log_prob`).
 """
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
+
+LogProbFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""log pi(a|s) of a behaviour policy, batched: (obs [..., D], actions [..., A]) in raw units -> float32 [...]."""
+
+
+def uniform_log_prob(low, high) -> float:
+    """log-density of the uniform distribution on the box [low, high]: -sum log(high - low)."""
+    return float(-np.sum(np.log(high - low)))
 
 
 class GaussianNoise:

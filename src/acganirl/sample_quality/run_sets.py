@@ -5,7 +5,7 @@ demonstration episodes it trained on and those held out from it),
 ``virtual_demos.npz`` (D_vir: arrays ``obs`` and ``actions``) and
 ``virtual.json`` (for ac-gan-irl, the true returns and lengths of D_vir's
 episodes). The held-out episodes are recomputed from the config
-(:func:`acganirl.pipeline.demo_split`) and checked against ``split.json``; runs
+(:func:`acganirl.pipeline_config.demo_split`) and checked against ``split.json``; runs
 on shipped demonstrations made before ``split.json`` existed use the shipped split.
 """
 
@@ -18,14 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from acganirl.config import from_dict
+from acganirl.algorithms import VIRTUAL_ALGOS, algorithm
 from acganirl.demos import Demonstrations
 from acganirl.errors import UserError
-from acganirl.experts import DEFAULT_DATA_DIR
-from acganirl.pipeline import PipelineConfig, demo_split
+from acganirl.pipeline_config import PipelineConfig, demo_split, read_pipeline_config
+from acganirl.run_files import SPLIT, VIRTUAL_DEMOS, VIRTUAL_META
 from acganirl.rundir import RunDir
-
-VIRTUAL_ALGOS = ("ac-gan-irl", "gan-irl")
+from acganirl.shipped_data import DEFAULT_DATA_DIR
 
 
 def pair_features(obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
@@ -64,11 +63,9 @@ def load_run_sets(run_dir: str | Path, data_dir: Path = DEFAULT_DATA_DIR) -> Run
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise UserError(f"run directory {run_dir} does not exist")
-    try:
-        config = from_dict(PipelineConfig, RunDir.open_existing(run_dir).read_config())
-    except (TypeError, ValueError) as exc:
-        raise UserError(f"{run_dir / 'config.json'} is not a pipeline config ({exc})") from None
-    if config.algo not in VIRTUAL_ALGOS:
+    config = read_pipeline_config(RunDir.open_existing(run_dir))
+    source = algorithm(config.algo).virtual_source
+    if source is None:
         raise UserError(f"{run_dir} ran {config.algo}, which makes no virtual samples: "
                         f"only {' and '.join(VIRTUAL_ALGOS)} runs do")
     training, heldout, split = demo_split(config, data_dir)
@@ -76,17 +73,18 @@ def load_run_sets(run_dir: str | Path, data_dir: Path = DEFAULT_DATA_DIR) -> Run
     if heldout.n_episodes == 0:
         raise UserError(f"{run_dir}: no demonstration episodes were held out "
                         f"(the file holds only n_demos={config.n_demos})")
-    virtual = read_virtual(run_dir / "virtual_demos.npz", training.obs.shape[1], training.actions.shape[1])
-    returns = complete_episode_returns(run_dir / "virtual.json", config) if config.algo == "ac-gan-irl" else None
+    virtual = read_virtual(run_dir / VIRTUAL_DEMOS, training.obs.shape[1], training.actions.shape[1])
+    # Only the AC generator's D_vir is episodes in the env, with true returns.
+    returns = complete_episode_returns(run_dir / VIRTUAL_META, config) if source == "ac-generator" else None
     return RunSets(run_dir, config, split, training, heldout, virtual, returns)
 
 
 def check_recorded_split(run_dir: Path, config: PipelineConfig, split: dict) -> None:
     """The split drawn now must be the one the run recorded; only shipped sets may lack a record."""
-    path = run_dir / "split.json"
+    path = run_dir / SPLIT
     if not path.is_file():
         if config.demos is not None:
-            raise UserError(f"{run_dir} has no split.json: "
+            raise UserError(f"{run_dir} has no {SPLIT}: "
                             f"which episodes of {config.demos} it held out is not recorded")
         return
     try:
@@ -101,7 +99,7 @@ def check_recorded_split(run_dir: Path, config: PipelineConfig, split: dict) -> 
 def read_virtual(path: Path, obs_dim: int, action_dim: int) -> np.ndarray:
     """D_vir's rows [s, a], checked against the demonstrations' widths."""
     if not path.is_file():
-        raise UserError(f"{path.parent} has no virtual_demos.npz: the run stopped before collecting D_vir, "
+        raise UserError(f"{path.parent} has no {path.name}: the run stopped before collecting D_vir, "
                         "or it ran with virtual_steps=0")
     try:
         with np.load(path, allow_pickle=False) as data:

@@ -22,6 +22,7 @@ import numpy as np
 import optax
 
 from acganirl.nets import MLP
+from acganirl.optim import apply_gradients
 from acganirl.pairs import MIN_STD
 
 DEFAULT_MAX_SIZE = 2_000
@@ -158,8 +159,7 @@ def _classifier_trainer(hidden: tuple[int, ...], learning_rate: float):
         def step(carry, idx):
             params, opt_state = carry
             grads = jax.grad(loss)(params, rows[idx], labels[idx])
-            updates, opt_state = optimizer.update(grads, opt_state, params)
-            return (optax.apply_updates(params, updates), opt_state), None
+            return apply_gradients(optimizer, params, opt_state, grads), None
 
         (params, _), _ = jax.lax.scan(step, (params, optimizer.init(params)), batches)
         return net.apply(params, test_rows)[:, 0]

@@ -1,0 +1,162 @@
+"""A pipeline run's config, its checks, its demonstration split and the record of its budget extensions.
+
+Apart from :mod:`acganirl.pipeline` (the phases), so that reading, checking and keying a
+config (``acganirl train``'s flags, ``acganirl bench``'s suites, ``acganirl samples``) needs
+none of the phases' code. Neither it nor the nested configs
+(:mod:`acganirl.config`) import JAX.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+
+from acganirl.algorithms import Algo, algorithm
+from acganirl.config import BCConfig, GANConfig, GeneratorRewardConfig, MaxEntConfig, TrainConfig, from_dict, to_dict
+from acganirl.demos import Demonstrations, load_demos
+from acganirl.errors import UserError
+from acganirl.run_files import CONFIG, EXTENSIONS, IRL_DIR, SUMMARY
+from acganirl.rundir import RunDir, write_json
+
+HELDOUT_SHARE = 0.2
+"""Share of the episodes of a user's demonstration file held out from training (:func:`demo_split`)."""
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """One run of an algorithm on one env. ``env_id``, ``seed`` and budgets of the nested RL configs are set here."""
+
+    algo: Algo = "ac-gan-irl"
+    """ac-gan-irl, gan-irl, irl (MaxEnt IRL on the demonstrations alone) or bc (behaviour cloning)."""
+    env_id: Annotated[str, tyro.conf.arg(aliases=("--env",))] = "InvertedPendulum-v5"
+    """Any Gymnasium id with a Box action space."""
+    seed: int = 0
+    """Seeds every part of the run."""
+    total_steps: Annotated[int, tyro.conf.arg(aliases=("--steps",))] = 60_000
+    """Budget of the whole run in environment interactions, the generator's included."""
+    demos: str | None = None
+    """Demonstration file (.npz), part of it held out (:func:`demo_split`); default: the shipped set for ``env_id``."""
+    n_demos: int = 32
+    """Training demonstrations used (the first n episodes of the training split; the paper uses 32)."""
+    expert_return: float | None = None
+    """The expert's return for metric 1; default: the mean return of the training demonstrations."""
+    expert_fraction: float = 1.0
+    """Metric 1 counts an evaluation reaching this fraction of ``expert_return``."""
+    stop_at_expert: bool = False
+    """End the IRL phase at the first evaluation of pi_k that reaches the expert's return."""
+    generator_steps: int = 20_000
+    """ac-gan-irl: interactions of the AC generator's adversarial training."""
+    generator: TrainConfig = field(default_factory=lambda: TrainConfig(learning_starts=2_000))
+    """ac-gan-irl: the generator's DDPG settings (its total_steps is ``generator_steps``)."""
+    generator_reward: GeneratorRewardConfig = field(default_factory=GeneratorRewardConfig)
+    """ac-gan-irl: the discriminator that trains the generator and the reward form."""
+    virtual_steps: int = 5_000
+    """Size of D_vir in transitions: episodes of mu_theta, the last one cut (gan-irl: as many generated pairs).
+    ac-gan-irl pays them in interactions."""
+    gan: GANConfig = field(default_factory=GANConfig)
+    """gan-irl: the noise GAN."""
+    policy: TrainConfig = field(default_factory=lambda: TrainConfig(learning_starts=2_000, noise_scale=0.2))
+    """The MaxEnt phase's sampling policy pi_k: DDPG settings and its Gaussian noise (its budget is the rest of the run's)."""
+    maxent: MaxEntConfig = field(default_factory=MaxEntConfig)
+    """r_phi and its MaxEnt updates, including the virtual-to-real mix ratio."""
+    warm_start: bool = False
+    """ac-gan-irl: start pi_k as the generator's actor-critic instead of from scratch (:meth:`Pipeline._warm_start`)."""
+    bc: BCConfig = field(default_factory=BCConfig)
+    """bc: the regression."""
+
+    def replace(self, **changes) -> "PipelineConfig":
+        return dataclasses.replace(self, **changes)
+
+
+def check_pipeline_config(config: PipelineConfig) -> None:
+    """One-line errors for settings a run cannot use, before anything is written."""
+    algo = algorithm(config.algo)
+    if config.total_steps <= 0 or config.n_demos <= 0 or config.virtual_steps < 0:
+        raise UserError("total_steps and n_demos must be positive and virtual_steps non-negative")
+    if algo.has_generator and config.generator_steps >= config.total_steps:
+        raise UserError(f"generator_steps={config.generator_steps} leaves nothing of total_steps={config.total_steps} "
+                        "for the IRL phase")
+    if algo.has_generator and config.warm_start and config.generator.agent != config.policy.agent:
+        raise UserError("warm_start needs the same actor-critic settings (generator.agent and policy.agent)")
+    if algo.has_irl_phase and config.policy.noise != "gaussian":
+        raise UserError("the MaxEnt phase needs action densities: policy.noise must be 'gaussian'")
+
+
+def read_pipeline_config(run: RunDir) -> PipelineConfig:
+    """The config in a run folder's ``config.json`` (fields added since it was written take their defaults)."""
+    try:
+        return from_dict(PipelineConfig, run.read_config())
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"{run.path / CONFIG} is not a pipeline config ({exc})") from None
+
+
+def demo_split(config: PipelineConfig,
+               data_dir: Path | None = None) -> tuple[Demonstrations, Demonstrations, dict]:
+    """(training, held-out, record): the first ``n_demos`` training episodes, the held-out ones that the
+    algorithms never see, and both lists of episode indices in the file (a run's ``split.json``).
+
+    Shipped sets keep their shipped split (from ``data_dir``, default: the package's shipped data). A file
+    of E episodes given with ``demos`` holds out max(1, floor(HELDOUT_SHARE * E)) episodes, drawn with the
+    run's seed, but never so many that fewer than ``n_demos`` remain (none when E == n_demos).
+    """
+    if config.demos is not None:
+        from acganirl.envs import make_env
+
+        demos = load_demos(config.demos, env=make_env(config.env_id))
+        spare = demos.n_episodes - config.n_demos
+        n_heldout = min(max(1, int(HELDOUT_SHARE * demos.n_episodes)), spare) if spare > 0 else 0
+        train, heldout, split = demos.split(n_heldout, config.seed)
+        split = {"demos": str(config.demos), **split}
+    else:
+        from acganirl.shipped_data import DEFAULT_DATA_DIR, shipped  # reads expert files too: loads JAX
+
+        try:
+            train, heldout, entry = shipped(config.env_id, DEFAULT_DATA_DIR if data_dir is None else data_dir)
+        except UserError as exc:
+            raise UserError(f"{exc}; pass --demos PATH with demonstrations for {config.env_id}") from None
+        split = {"demos": f"shipped {entry['name']}", **entry["split"]}
+    if train.n_episodes < config.n_demos:
+        raise UserError(f"n_demos={config.n_demos} but the demonstrations hold {train.n_episodes} episodes")
+    split["train"] = split["train"][: config.n_demos]
+    return train.select(list(range(config.n_demos))), heldout, split
+
+
+# --- budget extensions ---------------------------------------------------------------------------
+def read_extensions(run_dir: str | Path) -> list[dict] | None:
+    """A run folder's budget extensions (``extensions.json``: ``from``, ``to``, ``at`` each); None if never extended."""
+    path = Path(run_dir) / EXTENSIONS
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def extend_budget(run: RunDir, config: PipelineConfig, total_steps: int) -> PipelineConfig:
+    """Raise the budget of the run in ``run`` to ``total_steps``; the config it continues with.
+
+    The extra interactions go to the last phase (pi_k of the IRL phase; the generator's and D_vir's
+    shares stay as they were). The extension is recorded in ``extensions.json`` and the config
+    rewritten; see :meth:`Learner.extend` for how an extended run compares with one given the larger
+    budget from the start.
+    """
+    if not algorithm(config.algo).interacts:
+        raise UserError(f"a {config.algo} run takes no interactions: there is no budget to extend")
+    if total_steps < config.total_steps:
+        raise UserError(f"cannot shrink the run's budget from {config.total_steps} to {total_steps} interactions")
+    irl = RunDir(run.path / IRL_DIR)
+    if irl.has_checkpoint() and irl.load_checkpoint().get("stopped_early"):
+        raise UserError("the run's IRL phase stopped early (an evaluation ended it): there is nothing to extend")
+    # In this order, so that a kill at any point leaves a run that resumes: no stale summary
+    # under the new budget, and the record written before the budget it records.
+    (run.path / SUMMARY).unlink(missing_ok=True)
+    history = read_extensions(run.path) or []
+    if not history or history[-1]["to"] != total_steps:  # not already recorded by a killed attempt
+        history.append({"from": config.total_steps, "to": total_steps,
+                        "at": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")})
+        write_json(run.path / EXTENSIONS, history)
+    config = config.replace(total_steps=total_steps)
+    run.write_config(to_dict(config))
+    return config

@@ -1,0 +1,53 @@
+"""The names of the files in a run folder, spelled once.
+
+A learner's folder (:class:`~acganirl.rundir.RunDir`: ``acganirl rl``, and each learner
+phase of a pipeline run)::
+
+    config.json  provenance.json  metrics.csv  episodes.csv  losses.csv  tb/  checkpoint.pkl  result.json
+
+A pipeline run's folder (:mod:`acganirl.pipeline`) adds::
+
+    split.json          the training and held-out demonstration episodes
+    summary.json        metric 1 and metric 2 (:class:`~acganirl.summary.RunSummary`), written last
+    metrics.csv         every true-reward evaluation of every phase
+    learning_curve.png  the evaluations, drawn
+    reward.msgpack      r_phi (:mod:`acganirl.reward_export`)
+    virtual_demos.npz   D_vir: arrays obs and actions
+    virtual.json        D_vir's interactions and wall time (ac-gan-irl: its episodes' returns and lengths)
+    irl_start.json      the run's counter when the IRL phase started
+    extensions.json     every raise of the run's budget
+    generator/, irl/    the learner phases' own folders (named after the phases)
+
+and ``acganirl bench`` adds ``bench.json`` (every attempt) and ``error.json`` (the last
+attempt's error, while it failed).
+"""
+
+from __future__ import annotations
+
+from acganirl.algorithms import GENERATOR, IRL_PHASE
+
+# --- a learner's folder ------------------------------------------------------------------------
+CONFIG = "config.json"
+PROVENANCE = "provenance.json"
+METRICS = "metrics.csv"
+EPISODES = "episodes.csv"
+LOSSES = "losses.csv"
+TENSORBOARD = "tb"
+CHECKPOINT = "checkpoint.pkl"
+RESULT = "result.json"
+
+# --- a pipeline run's folder -------------------------------------------------------------------
+SPLIT = "split.json"
+SUMMARY = "summary.json"
+LEARNING_CURVE = "learning_curve.png"
+REWARD = "reward.msgpack"
+VIRTUAL_DEMOS = "virtual_demos.npz"
+VIRTUAL_META = "virtual.json"
+IRL_START = "irl_start.json"
+EXTENSIONS = "extensions.json"
+GENERATOR_DIR = GENERATOR
+IRL_DIR = IRL_PHASE
+
+# --- written by acganirl bench -----------------------------------------------------------------
+BENCH_RECORD = "bench.json"
+BENCH_ERROR = "error.json"

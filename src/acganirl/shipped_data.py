@@ -1,0 +1,138 @@
+"""The data shipped inside the package: demonstrations, their manifest, expert parameters, the forecast scenes.
+
+The files live in the package's ``data/`` folder (package data, so a wheel or
+``pip install .`` carries them), laid out as::
+
+    data/demos/manifest.json      one entry per set: files, sha256, split, returns, provenance
+    data/demos/NAME.npz           the set's 40 demonstration episodes
+    data/experts/NAME.msgpack     the expert's actor parameters
+    data/forecast/highway-env.npz the embedded scene file of the forecasting experiment
+
+Every function that reads or writes a data folder takes it as an argument
+(``--data-dir`` on the command line); the default is the package's own folder,
+which in an editable install is the checkout's ``src/acganirl/data``, where
+``acganirl expert`` writes the sets that are shipped.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import fcntl
+import hashlib
+import json
+import os
+from importlib.resources import as_file, files
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from acganirl.demos import Demonstrations, atomic_write_bytes, load_demos
+from acganirl.errors import UserError
+from acganirl.rundir import write_json
+
+if TYPE_CHECKING:
+    from acganirl.rl.policy import HostActor
+
+_extracted = contextlib.ExitStack()
+atexit.register(_extracted.close)
+
+
+def _package_data_dir() -> Path:
+    """A filesystem path to the package's data folder, valid for the life of the process."""
+    # as_file is the identity for a package installed as files (from a wheel, or editable). Imported from an
+    # archive, it would extract a copy, which Python 3.11 can do for single files but not for folders.
+    return _extracted.enter_context(as_file(files("acganirl") / "data"))
+
+
+DEFAULT_DATA_DIR: Path = _package_data_dir()
+"""The package's data folder, holding ``demos/``, ``experts/`` and ``forecast/``."""
+DEFAULT_SCENE_FILE: Path = DEFAULT_DATA_DIR / "forecast" / "highway-env.npz"
+"""The embedded highway-env scene file of the forecasting experiment."""
+
+
+def manifest_path(data_dir: str | os.PathLike = DEFAULT_DATA_DIR) -> Path:
+    """The demonstration manifest of a data folder."""
+    return Path(data_dir) / "demos" / "manifest.json"
+
+
+def sha256(path: str | os.PathLike) -> str:
+    """Hex sha256 of a file's bytes, as the manifest records it."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def read_manifest(path: str | os.PathLike = manifest_path(DEFAULT_DATA_DIR)) -> dict:
+    """The manifest at ``path`` (default: the shipped one); a missing or malformed file is a :class:`UserError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"demonstration manifest {path} does not exist")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise UserError(f"demonstration manifest {path} is not valid JSON ({exc})") from None
+
+
+def update_manifest(path: str | os.PathLike, entry: dict) -> None:
+    """Add or replace one entry; a lock file keeps concurrent expert runs from losing each other's entries."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        manifest = read_manifest(path) if path.exists() else {"sets": {}}
+        manifest["sets"][entry["name"]] = entry
+        manifest["sets"] = dict(sorted(manifest["sets"].items()))
+        write_json(path, manifest)
+
+
+def shipped(name: str, data_dir: str | os.PathLike = DEFAULT_DATA_DIR) -> tuple[Demonstrations, Demonstrations, dict]:
+    """(train, held-out, manifest entry) of a shipped set, e.g. ``shipped("Hopper-v5")``; checks its sha256."""
+    manifest = read_manifest(manifest_path(data_dir))
+    if name not in manifest["sets"]:
+        raise UserError(f"no shipped demonstrations named {name!r}; shipped: {', '.join(manifest['sets'])}")
+    entry = manifest["sets"][name]
+    path = Path(data_dir) / "demos" / entry["demos"]
+    if path.is_file() and sha256(path) != entry["demos_sha256"]:
+        raise UserError(f"demonstration file {path} does not match the sha256 in its manifest")
+    demos = load_demos(path, env_id=entry["env_id"])
+    return demos.select(entry["split"]["train"]), demos.select(entry["split"]["heldout"]), entry
+
+
+def save_expert(path: str | os.PathLike, actor_params, low, high, obs_stats, env_id: str, hidden) -> None:
+    """Write an expert's actor parameters, action bounds and observation statistics (msgpack, atomically)."""
+    import jax  # here, not at the top: reading the manifest and the demonstrations needs no JAX
+    from flax import serialization
+
+    payload = {
+        "env_id": env_id,
+        "hidden": list(hidden),
+        "low": np.asarray(low, np.float32),
+        "high": np.asarray(high, np.float32),
+        "obs_mean": np.asarray(obs_stats[0], np.float32),
+        "obs_std": np.asarray(obs_stats[1], np.float32),
+        "actor_params": jax.device_get(actor_params),
+    }
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, serialization.msgpack_serialize(payload))
+
+
+def load_expert(path: str | os.PathLike, env_id: str | None = None) -> tuple["HostActor", dict]:
+    """A saved expert as a numpy policy obs -> action (:class:`~acganirl.rl.policy.HostActor`), and its metadata."""
+    from flax import serialization
+
+    from acganirl.rl.policy import HostActor
+
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"expert file {path} does not exist")
+    try:
+        payload = serialization.msgpack_restore(path.read_bytes())
+        meta = {k: payload[k] for k in ("env_id", "hidden")}
+        policy = HostActor(payload["actor_params"], payload["low"], payload["high"],
+                           (payload["obs_mean"], payload["obs_std"]))
+    except Exception as exc:
+        raise UserError(f"expert file {path} is corrupt ({type(exc).__name__})") from None
+    if env_id is not None and meta["env_id"] != env_id:
+        raise UserError(f"expert file {path} is for {meta['env_id']}, not {env_id}")
+    return policy, meta
