@@ -244,27 +244,62 @@ def test_reward_training_resumes_where_it_stopped(tmp_path, tiny_scene_file):
     assert len((run.path / "training.csv").read_text().strip().splitlines()) == 1 + 6
 
 
+FORECAST_TINY = ["--reward.epochs", "2", "--reward.widths", "8", "8", "--decoder.epochs", "2", "--reward.batch-size", "16"]
+
+
 def test_forecast_commands_end_to_end(tmp_path, tiny_scene_file, capsys):
     run = tmp_path / "run"
-    common = ["--data.scenes", str(tiny_scene_file), "--reward.epochs", "2", "--reward.widths", "8", "8",
-              "--decoder.epochs", "2", "--reward.batch-size", "16"]
+    assert main(["forecast", "train", "--run-dir", str(run), "--data.scenes", str(tiny_scene_file), *FORECAST_TINY]) == 0
+    assert (run / "training.csv").is_file()
+    out = tmp_path / "eval"
+    assert main(["forecast", "eval", str(run), "--out", str(out), "--samples", "20"]) == 0
+    table = (out / "results.md").read_text()
+    for row in ("constant velocity", "CTRV", "| model ", "lane change / turn", "minADE_5"):
+        assert row in table
+    rows = json.loads((out / "eval.json").read_text())["rows"]
+    assert len(rows) == 6 and all(np.isfinite(r["minADE_5"]) for r in rows)
+    assert (out / "figure5.png").stat().st_size > 10_000
+    assert main(["forecast", "eval", str(tmp_path / "nothing"), "--out", str(out)]) == 2
+    assert "is not a run directory" in capsys.readouterr().err
+
+
+def test_virtual_plans_are_valid_grid_paths_and_count_their_interactions(tiny_scene_file):
+    from acganirl.config import AgentConfig
+    from acganirl.forecast.features import scene_inputs
+    from acganirl.forecast.virtual import VirtualConfig, virtual_plans
+
+    scenes = load_scene_splits(tiny_scene_file)["train"]
+    grid = GridSpec(DEFAULT_EXTENTS["highway-env"], 25)
+    inputs = scene_inputs(scenes, grid)
+    cells, actions, _ = padded_expert_paths(grid, scenes.future, 40)
+    base = VirtualConfig()
+    config = VirtualConfig(train=base.train.replace(total_steps=400, learning_starts=200, train_every=100,
+                                                    agent=AgentConfig(hidden=(16, 16), batch_size=32)))
+    (v_cells, v_actions, v_lengths), info = virtual_plans(inputs, cells, actions, grid.start_cell, 40, config, seed=0)
+    assert info["generator_interactions"] == 400 and info["virtual_interactions"] >= len(scenes)
+    assert v_cells.shape[0] == v_actions.shape[0] == len(v_lengths) == len(scenes)
+    size = grid.size
+    for path, n in zip(v_cells, v_lengths):  # n moves: n + 1 cells
+        steps = np.abs(np.diff(np.stack(np.divmod(path[: n + 1], size)), axis=1)).sum(0)
+        assert np.all(steps == 1)  # every move is to a 4-neighbour
+        assert len(set(path[: n + 1].tolist())) == n + 1  # loops were cut
+
+
+@pytest.mark.slow
+def test_forecast_commands_with_virtual_plans(tmp_path, tiny_scene_file):
+    common = ["--data.scenes", str(tiny_scene_file), *FORECAST_TINY]
+    run, virtual = tmp_path / "run", tmp_path / "run-virtual"
     assert main(["forecast", "train", "--run-dir", str(run), *common]) == 0
-    virtual = tmp_path / "run-virtual"
     assert main(["forecast", "train", "--run-dir", str(virtual), "--virtual", "--generator.train.total-steps", "600",
                  "--generator.train.learning-starts", "200", "--generator.train.train-every", "100", *common]) == 0
     summary = json.loads((virtual / "summary.json").read_text())
     assert summary["generator"]["generator_interactions"] == 600 and summary["virtual"] is True
-    assert (virtual / "virtual_plans.npz").is_file() and (run / "training.csv").is_file()
+    assert (virtual / "virtual_plans.npz").is_file()
     out = tmp_path / "eval"
     assert main(["forecast", "eval", str(run), str(virtual), "--out", str(out), "--samples", "20"]) == 0
-    table = (out / "results.md").read_text()
-    for row in ("constant velocity", "CTRV", "| model ", "model + virtual", "lane change / turn", "minADE_5"):
-        assert row in table
+    assert "model + virtual" in (out / "results.md").read_text()
     rows = json.loads((out / "eval.json").read_text())["rows"]
     assert len(rows) == 8 and all(np.isfinite(r["minADE_5"]) for r in rows)
-    assert (out / "figure5.png").stat().st_size > 10_000
-    assert main(["forecast", "eval", str(tmp_path / "nothing"), "--out", str(out)]) == 2
-    assert "is not a run directory" in capsys.readouterr().err
 
 
 def test_highway_recording_is_seeded_and_valid():
