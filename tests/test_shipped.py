@@ -47,3 +47,20 @@ def test_shipped_command_prints_the_table(tmp_path):
     for name in REQUIRED:
         assert f"| {name} " in proc.stdout
     assert "InvertedPendulum-v5: expert evaluated now over 2 episodes: 1000.0" in proc.stdout
+
+
+def test_a_resumed_expert_run_trains_on_when_its_budget_is_raised(tmp_path):
+    """An expert run that missed its level continues with --max-steps; the message names the budget it had."""
+    from acganirl.errors import UserError
+    from acganirl.experts import train_expert
+
+    run, data = tmp_path / "run", tmp_path / "data"
+    common = dict(env_id="Pendulum-v1", target=-1.0, data_dir=data, run_dir=str(run), progress=False)  # out of reach
+    with pytest.raises(UserError, match=r"within 1000 interactions \(best evaluation -\d"):
+        train_expert(max_steps=1_000, **common)
+    with pytest.raises(UserError, match=r"within 2000 interactions \(best evaluation"):
+        train_expert(max_steps=2_000, resume=True, **common)
+    assert len((run / "metrics.csv").read_text().splitlines()) == 1 + 2  # one evaluation per 1,000 interactions
+    with pytest.raises(UserError, match="had already spent its budget of 2000 interactions; give --max-steps above 2000"):
+        train_expert(resume=True, **common)
+    assert not data.exists()  # nothing shipped

@@ -159,13 +159,29 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
 
     if resume:
         learner = Learner.resume(run_dir, on_evaluation=on_evaluation)
+        learner.stopped_early = False  # it stopped when the levels asked then were captured; these are asked now
+        learner.extend(max(max_steps or 0, learner.config.total_steps))  # --max-steps raises a run's budget
     else:
         learner = Learner(config, run_dir=run_dir, on_evaluation=on_evaluation, overwrite=False)
+    seen = len(learner.evaluations)
     learner.run()
     if pending:
-        raise UserError(f"{env_id}: expert did not reach {pending[0].target} within {config.total_steps} interactions "
-                        f"(best evaluation {max(r['eval_return_mean'] for r in learner.evaluations):.1f})")
+        raise UserError(_not_captured(env_id, pending[0], learner, learner.evaluations[seen:], run_dir))
     return entries
+
+
+def _not_captured(env_id: str, level: ExpertLevel, learner: Learner, evaluations: list[dict], run_dir) -> str:
+    """Why ``level`` was not captured, in one line that names what to do."""
+    budget = learner.config.total_steps
+    if not evaluations:
+        return (f"{env_id}: the run in {run_dir} had already spent its budget of {budget} interactions; "
+                f"give --max-steps above {budget} to train on")
+    best = max(row["eval_return_mean"] for row in evaluations)
+    where = f"{env_id}: no expert at level {level.name or 'paper'} ({level.describe()}) within {budget} interactions"
+    if level.accepts(best):
+        return (f"{where}: evaluations reached it (best {best:.1f}), but the {N_DEMOS} episodes recorded at each "
+                "did not meet the level")
+    return f"{where} (best evaluation {best:.1f})"
 
 
 def ship(learner: Learner, level: ExpertLevel, demos: Demonstrations, row: dict, wall_time: float,
