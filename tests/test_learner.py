@@ -120,3 +120,22 @@ def test_resume_drops_rows_written_after_the_checkpoint(tmp_path):
     resumed.run()
     for name in ("metrics.csv", "episodes.csv"):
         assert (tmp_path / "full" / name).read_bytes() == (tmp_path / "part" / name).read_bytes()
+
+
+def test_the_profile_accounts_for_the_run_and_survives_a_resume(tmp_path):
+    import json
+
+    from acganirl.rl.profile import COMPONENTS
+
+    config = TrainConfig(env_id="Pendulum-v1", **{**TINY, "checkpoint_every": 200})
+    learner = Learner(config, run_dir=str(tmp_path / "run"))
+    result = learner.run()
+    report = json.loads((tmp_path / "run" / "profile.json").read_text())
+    assert set(report["seconds"]) == {*COMPONENTS, "other"} and all(v >= 0 for v in report["seconds"].values())
+    assert report["wall_time_s"] == pytest.approx(result.wall_time_s)
+    # "other" closes the gap; the final checkpoint is written after the wall time was taken
+    assert result.wall_time_s <= sum(report["seconds"].values()) <= 1.1 * result.wall_time_s
+    assert 1.0 <= sum(report["share"].values()) <= 1.1
+    assert report["seconds"]["policy_update"] > 0 and report["seconds"]["env"] > 0  # 4 update calls, 600 steps
+    resumed = Learner.resume(str(tmp_path / "run"))
+    assert resumed.profile.seconds["policy_update"] == pytest.approx(report["seconds"]["policy_update"])

@@ -193,8 +193,27 @@ def format_summary(summary: RunSummary, run_dir: Path) -> str:
             g = summary.generator
             gm1 = f"{g.interactions_to_expert}" if g.reached_expert else "not reached"
             lines.append(f"  generator's actor alone: metric 1 {gm1}, final {g.final_return:.1f}, best {g.best_return:.1f}")
+    lines += profile_lines(run_dir)
     lines.append(f"  run directory: {run_dir}")
     return "\n".join(lines)
+
+
+def profile_lines(run_dir: Path) -> list[str]:
+    """One line per learner phase of a run's ``profile.json``: its wall time by component, largest first."""
+    import json
+
+    from acganirl.run_files import PROFILE
+
+    path = Path(run_dir) / PROFILE
+    if not path.is_file():
+        return []
+    lines = []
+    for phase, report in json.loads(path.read_text()).items():
+        if "share" in report:
+            parts = sorted(report["share"].items(), key=lambda kv: -kv[1])
+            shares = ", ".join(f"{name} {100 * share:.0f}%" for name, share in parts if share >= 0.005)
+            lines.append(f"  {phase} phase, {report['wall_time_s']:.0f} s: {shares}")
+    return lines
 
 
 def reward(run_dir: Positional[Path], out: Path | None = None) -> None:

@@ -56,8 +56,8 @@ from acganirl.pipeline_config import (PipelineConfig, check_pipeline_config, dem
                                       read_extensions, read_pipeline_config)
 from acganirl.rl.learner import Learner
 from acganirl.rollout import episode_seeds
-from acganirl.run_files import (GENERATOR_DIR, IRL_DIR, IRL_START, LEARNING_CURVE, METRICS, REWARD, SPLIT, SUMMARY,
-                                 VIRTUAL_DEMOS, VIRTUAL_META)
+from acganirl.run_files import (GENERATOR_DIR, IRL_DIR, IRL_START, LEARNING_CURVE, METRICS, PROFILE, REWARD, SPLIT,
+                                 SUMMARY, VIRTUAL_DEMOS, VIRTUAL_META)
 from acganirl.rundir import RunDir, write_json
 from acganirl.shipped_data import DEFAULT_DATA_DIR
 from acganirl.summary import CloneResult, PolicyResult, RunSummary
@@ -91,6 +91,7 @@ class Pipeline:
         self.counter = InteractionCounter()
         self.phase_interactions: dict[str, int] = {}
         self.phase_wall: dict[str, float] = {}
+        self.phase_profile: dict[str, dict] = {}
         self.generator: Learner | None = None
         self.policy_learner: Learner | None = None
         self.reward: MaxEntReward | None = None
@@ -128,6 +129,7 @@ class Pipeline:
                                                  run_dir=self.run_dir.path / GENERATOR_DIR)
         self.phase_interactions[GENERATOR] = self.counter.count - start
         self.phase_wall[GENERATOR] = result.wall_time_s
+        self.phase_profile[GENERATOR] = self.generator.profile.report(result.wall_time_s)
 
     def collect_virtual(self) -> dict[str, np.ndarray]:
         """D_vir from mu_theta (ac-gan-irl, counted) or from the noise GAN (gan-irl, no interactions)."""
@@ -189,6 +191,7 @@ class Pipeline:
         result = self.policy_learner.run()
         self.phase_interactions[IRL_PHASE] = self.counter.count - self.irl_start
         self.phase_wall[IRL_PHASE] = result.wall_time_s
+        self.phase_profile[IRL_PHASE] = self.policy_learner.profile.report(result.wall_time_s)
 
     def _warm_start(self, learner: Learner) -> None:
         """pi_k starts as the generator's actor-critic, and r_phi first trains against the generator's replay.
@@ -235,6 +238,9 @@ class Pipeline:
 
             save_reward(self.run_dir.path / REWARD, self.reward, c.env_id)
         summary = self.summary()
+        # Learner phases by component (acganirl.rl.profile); D_vir and BC as one wall time each.
+        others = {phase: {"wall_time_s": wall} for phase, wall in self.phase_wall.items() if phase not in self.phase_profile}
+        write_json(self.run_dir.path / PROFILE, {**self.phase_profile, **others})
         summary.save(self.run_dir.path / SUMMARY)
         self.write_metrics()
         if algo.has_irl_phase:

@@ -4,6 +4,7 @@ A learner's folder (:class:`~acganirl.rundir.RunDir`: ``acganirl rl``, and each 
 phase of a pipeline run)::
 
     config.json  provenance.json  metrics.csv  episodes.csv  losses.csv  tb/  checkpoint.pkl  result.json
+    profile.json (where the wall time went, :mod:`acganirl.rl.profile`)
 
 A pipeline run's folder (:mod:`acganirl.pipeline`) adds::
 
@@ -35,6 +36,7 @@ LOSSES = "losses.csv"
 TENSORBOARD = "tb"
 CHECKPOINT = "checkpoint.pkl"
 RESULT = "result.json"
+PROFILE = "profile.json"
 
 # --- a pipeline run's folder -------------------------------------------------------------------
 SPLIT = "split.json"

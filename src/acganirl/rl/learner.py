@@ -41,7 +41,8 @@ from acganirl.rl.ddpg import DDPG, ActorCriticState, RewardFn
 from acganirl.rl.noise import LogProbFn, make_noise, uniform_log_prob
 from acganirl.rl.normalizer import RunningNormalizer
 from acganirl.rl.policy import HostActor
-from acganirl.rundir import CsvLog, RunDir
+from acganirl.rl.profile import Profile
+from acganirl.rundir import CsvLog, RunDir, write_json
 
 METRIC_FIELDS = [
     "interactions", "learner_steps", "episodes", "eval_return_mean", "eval_return_std", "eval_length_mean",
@@ -161,6 +162,7 @@ class Learner:
         self.stopped_early = False
         self.finished = False
         self.wall_time_before = 0.0
+        self.profile = Profile()
         self._run_start: float | None = None
         self._host_actor = None
         self.run_dir = None
@@ -264,7 +266,8 @@ class Learner:
     def _reset_episode(self, update_stats: bool = True):
         self.noise.reset()
         self.episode_return, self.episode_length = 0.0, 0
-        obs, _ = self.env.reset(seed=episode_seed(self.config.seed, self.episode))
+        with self.profile.time("env"):
+            obs, _ = self.env.reset(seed=episode_seed(self.config.seed, self.episode))
         if update_stats:
             self.normalizer.update(obs)
         return obs
@@ -272,10 +275,17 @@ class Learner:
     def step(self) -> bool:
         """One environment step (and whatever the schedule puts after it). Returns True at an episode end."""
         cfg = self.config
+        t0 = time.perf_counter()  # three clock reads a step, not context managers: this is the hot loop
         action, log_prob = self._explore(self.obs)
+        t1 = time.perf_counter()
         next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        t2 = time.perf_counter()
         self.buffer.add(self.obs, action, reward, next_obs, terminated, log_prob)
         self.normalizer.update(next_obs)
+        seconds = self.profile.seconds
+        seconds["act"] += t1 - t0
+        seconds["env"] += t2 - t1
+        seconds["buffer"] += time.perf_counter() - t2
         self.t += 1
         self.episode_return += float(reward)
         self.episode_length += 1
@@ -300,12 +310,15 @@ class Learner:
         """The reward learner's update, then one jitted call of ``n_critic_steps`` policy gradient steps."""
         reward_metrics = {}
         if self.reward_learner is not None:
-            reward_metrics = self.reward_learner.update(self.buffer, self.behaviour_log_prob)
+            with self.profile.time("reward_update"):
+                reward_metrics = self.reward_learner.update(self.buffer, self.behaviour_log_prob)
             self.reward_params = self.reward_learner.params
-        shape = self.agent.batch_shape(n_critic_steps)
-        batch = self.buffer.sample(self.rng, shape)
-        self.state, metrics = self.agent.update(self.state, batch, self.normalizer.stats(), self.reward_params)
-        metrics = {k: float(v) for k, v in jax.device_get(metrics).items()} | reward_metrics
+        with self.profile.time("buffer"):
+            batch = self.buffer.sample(self.rng, self.agent.batch_shape(n_critic_steps))
+        with self.profile.time("policy_update"):
+            self.state, metrics = self.agent.update(self.state, batch, self.normalizer.stats(), self.reward_params)
+            metrics = {k: float(v) for k, v in jax.device_get(metrics).items()}
+        metrics = metrics | reward_metrics
         if not all(np.isfinite(v) for v in metrics.values()):
             bad = ", ".join(f"{k}={v}" for k, v in metrics.items() if not np.isfinite(v))
             kept = f"; the last good checkpoint is in {self.run_dir.path}" if self.run_dir and self.run_dir.has_checkpoint() else ""
@@ -318,7 +331,8 @@ class Learner:
 
     def evaluate_and_log(self) -> dict:
         cfg = self.config
-        ev = evaluate(self.policy(), self.eval_env, cfg.eval_episodes, cfg.seed + EVAL_SEED_OFFSET)
+        with self.profile.time("evaluation"):
+            ev = evaluate(self.policy(), self.eval_env, cfg.eval_episodes, cfg.seed + EVAL_SEED_OFFSET)
         row = {
             "interactions": self.counter.count,
             "learner_steps": self.t,
@@ -370,14 +384,15 @@ class Learner:
                         self.tb.add_scalar("steps_per_s", rate, self.counter.count)
         finally:
             bar.close()
-        elapsed = time.perf_counter() - start
         if self.t % cfg.eval_every != 0 and not self.stopped_early:
             self.evaluate_and_log()  # the final evaluation at the end of the budget
+        elapsed = time.perf_counter() - start
         result = self.result(elapsed, (self.t - start_t) / max(elapsed, 1e-9))
         self.finished = True
         if self.run_dir is not None:
             self.save_checkpoint(elapsed)
             self.run_dir.write_result(result.to_dict())
+            write_json(self.run_dir.path / run_files.PROFILE, self.profile.report(result.wall_time_s))
             self.tb.close()
         return result
 
@@ -422,9 +437,12 @@ class Learner:
         """Written only at an episode boundary (or at the end), so the next obs is a fresh reset."""
         if elapsed is None:  # mid-run: the wall time of this session so far
             elapsed = time.perf_counter() - self._run_start if self._run_start is not None else 0.0
+        start = time.perf_counter()
         state = self.state_dict()
         state["wall_time_s"] = self.wall_time_before + elapsed
+        state["profile"] = dict(self.profile.seconds)  # without this write's own time, which follows
         self.run_dir.save_checkpoint(state)
+        self.profile.seconds["checkpoint"] += time.perf_counter() - start
         self.last_checkpoint_t = self.t
 
     def load_state_dict(self, state: dict) -> None:
@@ -445,6 +463,7 @@ class Learner:
             self.interactions_to_expert = state["interactions_to_expert"]
             self.stopped_early = state["stopped_early"]
             self.wall_time_before = state.get("wall_time_s", 0.0)
+            self.profile = Profile(state.get("profile"))
             if self.reward_learner is not None:
                 self.reward_learner.load_state_dict(state["reward_learner"])
                 self.reward_params = self.reward_learner.params
