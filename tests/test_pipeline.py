@@ -49,8 +49,13 @@ def test_every_interaction_is_counted_and_split_by_phase(algo, tmp_path):
         assert n == {"total": 1_800, "irl": 1_800}
     run = tmp_path / "run"
     for name in ("config.json", "summary.json", "metrics.csv", "learning_curve.png", "reward.msgpack",
-                 "irl/losses.csv", "irl/checkpoint.pkl"):
+                 "policy.msgpack", "profile.json", "irl/losses.csv", "irl/checkpoint.pkl"):
         assert (run / name).is_file(), name
+    from acganirl.envs import EVAL_SEED_OFFSET, evaluate, make_env
+    from acganirl.shipped_data import load_expert
+
+    policy, meta = load_expert(run / "policy.msgpack", "Pendulum-v1")  # the final pi_k, as its last evaluation saw it
+    assert evaluate(policy, make_env("Pendulum-v1"), 1, EVAL_SEED_OFFSET).mean == summary["policy"]["final_return"]
     rows = read_csv(run / "metrics.csv")
     irl_rows = [r for r in rows if r["phase"] == "irl"]
     start = n["total"] - n["irl"]

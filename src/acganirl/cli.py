@@ -255,7 +255,8 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
 
 
 def evaluate(expert_file: Positional[Path], episodes: int = 10, seed: int = 0) -> None:
-    """Evaluate a saved expert file deterministically on its environment (not counted as interactions)."""
+    """Evaluate a saved actor deterministically on its environment (not counted as interactions): an expert
+    file, or an IRL run's final policy (RUN_DIR/policy.msgpack)."""
     from acganirl.envs import EVAL_SEED_OFFSET, evaluate as run_evaluation, make_env
     from acganirl.shipped_data import load_expert
 

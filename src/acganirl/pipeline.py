@@ -56,10 +56,10 @@ from acganirl.pipeline_config import (PipelineConfig, check_pipeline_config, dem
                                       read_extensions, read_pipeline_config)
 from acganirl.rl.learner import Learner
 from acganirl.rollout import episode_seeds
-from acganirl.run_files import (GENERATOR_DIR, IRL_DIR, IRL_START, LEARNING_CURVE, METRICS, PROFILE, REWARD, SPLIT,
-                                 SUMMARY, VIRTUAL_DEMOS, VIRTUAL_META)
+from acganirl.run_files import (GENERATOR_DIR, IRL_DIR, IRL_START, LEARNING_CURVE, METRICS, POLICY, PROFILE, REWARD,
+                                 SPLIT, SUMMARY, VIRTUAL_DEMOS, VIRTUAL_META)
 from acganirl.rundir import RunDir, write_json
-from acganirl.shipped_data import DEFAULT_DATA_DIR
+from acganirl.shipped_data import DEFAULT_DATA_DIR, save_expert
 from acganirl.summary import CloneResult, PolicyResult, RunSummary
 
 VIRTUAL_SEED_OFFSET = 3_000_000
@@ -237,6 +237,7 @@ class Pipeline:
             from acganirl.reward_export import save_reward
 
             save_reward(self.run_dir.path / REWARD, self.reward, c.env_id)
+            self.save_policy(self.policy_learner)
         summary = self.summary()
         # Learner phases by component (acganirl.rl.profile); D_vir and BC as one wall time each.
         others = {phase: {"wall_time_s": wall} for phase, wall in self.phase_wall.items() if phase not in self.phase_profile}
@@ -249,6 +250,13 @@ class Pipeline:
             plot_learning_curve(self.run_dir.path / METRICS, self.run_dir.path / LEARNING_CURVE,
                                 title=f"{c.algo} on {c.env_id} (seed {c.seed})", expert_return=self.expert_return)
         return summary
+
+    def save_policy(self, learner: Learner) -> None:
+        """pi_k's final deterministic actor as ``policy.msgpack`` (``acganirl evaluate`` reads it): the policy a
+        user gets, the last one trained, chosen without the true reward."""
+        stats = learner.normalizer.stats() if learner.config.normalize_obs else None
+        save_expert(self.run_dir.path / POLICY, learner.state.actor_params, learner.agent.low, learner.agent.high,
+                    stats, self.config.env_id, learner.config.agent.hidden)
 
     def run(self) -> dict:
         """:meth:`train`, returning the summary as ``summary.json`` holds it."""

@@ -13,6 +13,7 @@ A pipeline run's folder (:mod:`acganirl.pipeline`) adds::
     metrics.csv         every true-reward evaluation of every phase
     learning_curve.png  the evaluations, drawn
     reward.msgpack      r_phi (:mod:`acganirl.reward_export`)
+    policy.msgpack      pi_k's final actor, for ``acganirl evaluate``
     virtual_demos.npz   D_vir: arrays obs and actions
     virtual.json        D_vir's interactions and wall time (ac-gan-irl: its episodes' returns and lengths)
     irl_start.json      the run's counter when the IRL phase started
@@ -43,6 +44,7 @@ SPLIT = "split.json"
 SUMMARY = "summary.json"
 LEARNING_CURVE = "learning_curve.png"
 REWARD = "reward.msgpack"
+POLICY = "policy.msgpack"
 VIRTUAL_DEMOS = "virtual_demos.npz"
 VIRTUAL_META = "virtual.json"
 IRL_START = "irl_start.json"

@@ -99,7 +99,9 @@ def shipped(name: str, data_dir: str | os.PathLike = DEFAULT_DATA_DIR) -> tuple[
 
 
 def save_expert(path: str | os.PathLike, actor_params, low, high, obs_stats, env_id: str, hidden) -> None:
-    """Write an expert's actor parameters, action bounds and observation statistics (msgpack, atomically)."""
+    """Write a deterministic actor (an expert, or a run's final policy) as a msgpack file, atomically: its
+    parameters, action bounds and observation statistics. ``obs_stats`` None: the actor reads raw
+    observations (no normalisation, and so no clipping at +-10)."""
     import jax  # here, not at the top: reading the manifest and the demonstrations needs no JAX
     from flax import serialization
 
@@ -108,10 +110,10 @@ def save_expert(path: str | os.PathLike, actor_params, low, high, obs_stats, env
         "hidden": list(hidden),
         "low": np.asarray(low, np.float32),
         "high": np.asarray(high, np.float32),
-        "obs_mean": np.asarray(obs_stats[0], np.float32),
-        "obs_std": np.asarray(obs_stats[1], np.float32),
         "actor_params": jax.device_get(actor_params),
     }
+    if obs_stats is not None:
+        payload["obs_mean"], payload["obs_std"] = (np.asarray(x, np.float32) for x in obs_stats)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, serialization.msgpack_serialize(payload))
@@ -129,8 +131,8 @@ def load_expert(path: str | os.PathLike, env_id: str | None = None) -> tuple["Ho
     try:
         payload = serialization.msgpack_restore(path.read_bytes())
         meta = {k: payload[k] for k in ("env_id", "hidden")}
-        policy = HostActor(payload["actor_params"], payload["low"], payload["high"],
-                           (payload["obs_mean"], payload["obs_std"]))
+        stats = (payload["obs_mean"], payload["obs_std"]) if "obs_mean" in payload else None
+        policy = HostActor(payload["actor_params"], payload["low"], payload["high"], stats)
     except Exception as exc:
         raise UserError(f"expert file {path} is corrupt ({type(exc).__name__})") from None
     if env_id is not None and meta["env_id"] != env_id:
