@@ -134,8 +134,8 @@ def test_the_profile_accounts_for_the_run_and_survives_a_resume(tmp_path):
     assert set(report["seconds"]) == {*COMPONENTS, "other"} and all(v >= 0 for v in report["seconds"].values())
     assert report["wall_time_s"] == pytest.approx(result.wall_time_s)
     # "other" closes the gap; the final checkpoint is written after the wall time was taken
-    assert result.wall_time_s <= sum(report["seconds"].values()) <= 1.1 * result.wall_time_s
-    assert 1.0 <= sum(report["share"].values()) <= 1.1
+    assert result.wall_time_s * (1 - 1e-9) <= sum(report["seconds"].values()) <= 1.1 * result.wall_time_s
+    assert 1 - 1e-9 <= sum(report["share"].values()) <= 1.1
     assert report["seconds"]["policy_update"] > 0 and report["seconds"]["env"] > 0  # 4 update calls, 600 steps
     resumed = Learner.resume(str(tmp_path / "run"))
     assert resumed.profile.seconds["policy_update"] == pytest.approx(report["seconds"]["policy_update"])
