@@ -21,7 +21,7 @@ import json
 import time
 from pathlib import Path
 
-from acganirl.bench.aggregate import ROWS, row_cells, row_source
+from acganirl.bench.aggregate import IRL_ROWS, ROWS, row_cells, row_source
 from acganirl.pipeline import Pipeline
 from acganirl.presets import preset_config
 from acganirl.tables import markdown_table
@@ -82,7 +82,7 @@ def write_report(args, results) -> None:
             if not summaries:
                 continue
             m1, reached, m2, wall = row_cells(summaries, key)
-            irl = row_cells(summaries, key, irl_phase=True)[0] if row in ("ac-gan-irl", "gan-irl", "irl") else "-"
+            irl = row_cells(summaries, key, irl_phase=True)[0] if row in IRL_ROWS else "-"
             if row in ("bc", "generator-only"):
                 wall = "-" if row == "generator-only" else wall
             table.append([env_id, row, m1, irl, reached, m2, wall])

@@ -64,3 +64,16 @@ def test_a_resumed_expert_run_trains_on_when_its_budget_is_raised(tmp_path):
     with pytest.raises(UserError, match="had already spent its budget of 2000 interactions; give --max-steps above 2000"):
         train_expert(resume=True, **common)
     assert not data.exists()  # nothing shipped
+
+
+def test_a_resumed_expert_run_does_not_ship_a_level_it_shipped_before(tmp_path):
+    from acganirl.experts import train_expert
+
+    run, data = tmp_path / "run", tmp_path / "data"
+    common = dict(env_id="Pendulum-v1", target=-2_000.0, data_dir=data, run_dir=str(run), progress=False)  # random passes
+    (entry,) = train_expert(max_steps=3_000, **common)  # captured at the first evaluation, then stops
+    assert entry["training"]["interactions"] == 1_000 and (data / "demos" / "Pendulum-v1.npz").is_file()
+    shipped_bytes = (data / "demos" / "manifest.json").read_bytes()
+    assert train_expert(max_steps=5_000, resume=True, **common) == []  # nothing left to capture: no training
+    assert (data / "demos" / "manifest.json").read_bytes() == shipped_bytes
+    assert len((run / "metrics.csv").read_text().splitlines()) == 1 + 1

@@ -22,8 +22,18 @@ __all__ = [*_EXPORTS, "__version__"]
 
 
 def __getattr__(name: str):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'acganirl' has no attribute {name!r}")
+    """An exported name from its module, or a submodule (``acganirl.pipeline`` after ``import acganirl``)."""
     import importlib
 
-    return getattr(importlib.import_module(f"acganirl.{_EXPORTS[name]}"), name)
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"acganirl.{_EXPORTS[name]}"), name)
+    try:
+        return importlib.import_module(f"acganirl.{name}")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"acganirl.{name}":
+            raise
+        raise AttributeError(f"module 'acganirl' has no attribute {name!r}") from None
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

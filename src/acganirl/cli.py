@@ -79,7 +79,8 @@ def expert(
         data_dir: where demos/, experts/ and the manifest go (default: the data/ folder of the installed acganirl
             package, which in an editable install is the checkout's src/acganirl/data).
         run_dir: the training run's directory (default: runs/expert-ENV-sSEED).
-        resume: continue the run in run_dir from its checkpoint.
+        resume: continue the run in run_dir from its checkpoint; with max_steps above its budget, train on to it
+            (levels the run shipped before are not shipped again).
         progress: show a progress bar.
         level: capture only these levels ("paper", "strong"); default: every level of the env's recipe.
     """

@@ -17,6 +17,7 @@ parameter files are read and written, is :mod:`acganirl.shipped_data`.
 from __future__ import annotations
 
 import dataclasses
+import json
 import sys
 import time
 from dataclasses import dataclass
@@ -29,8 +30,10 @@ from acganirl.demos import Demonstrations, from_episodes
 from acganirl.envs import make_env
 from acganirl.errors import UserError
 from acganirl.rl.learner import Learner
-from acganirl.rundir import package_versions
-from acganirl.shipped_data import DEFAULT_DATA_DIR, manifest_path, save_expert, sha256, update_manifest
+from acganirl.run_files import EXPERT_LEVELS as CAPTURED
+from acganirl.rundir import package_versions, write_json
+from acganirl.shipped_data import (DEFAULT_DATA_DIR, load_expert, manifest_path, read_manifest, save_expert,  # noqa: F401
+                                   sha256, shipped, update_manifest)  # (load_expert, read_manifest, shipped: their old home)
 
 N_DEMOS, N_HELDOUT = 40, 8
 DEMO_SEED_OFFSET = 2_000_000
@@ -159,7 +162,11 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
 
     if resume:
         learner = Learner.resume(run_dir, on_evaluation=on_evaluation)
-        learner.stopped_early = False  # it stopped when the levels asked then were captured; these are asked now
+        captured = _captured_levels(run_dir)  # shipped by this run already: never recorded and shipped again
+        pending[:] = [lv for lv in pending if [lv.set_name(env_id), lv.target] not in captured]
+        if not pending:
+            return entries
+        learner.stopped_early = False  # it stopped when the levels asked then were captured; these are new
         learner.extend(max(max_steps or 0, learner.config.total_steps))  # --max-steps raises a run's budget
     else:
         learner = Learner(config, run_dir=run_dir, on_evaluation=on_evaluation, overwrite=False)
@@ -168,6 +175,11 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
     if pending:
         raise UserError(_not_captured(env_id, pending[0], learner, learner.evaluations[seen:], run_dir))
     return entries
+
+
+def _captured_levels(run_dir) -> list[list]:
+    path = Path(run_dir) / CAPTURED
+    return json.loads(path.read_text()) if path.is_file() else []
 
 
 def _not_captured(env_id: str, level: ExpertLevel, learner: Learner, evaluations: list[dict], run_dir) -> str:
@@ -223,4 +235,6 @@ def ship(learner: Learner, level: ExpertLevel, demos: Demonstrations, row: dict,
         },
     }
     update_manifest(manifest_path(data_dir), entry)
+    if learner.run_dir is not None:
+        write_json(learner.run_dir.path / CAPTURED, [*_captured_levels(learner.run_dir.path), [name, level.target]])
     return entry

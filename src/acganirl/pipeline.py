@@ -25,7 +25,8 @@ The run directory (its files named in :mod:`acganirl.run_files`) holds ``config.
 ``split.json`` (the training and held-out demonstration episodes, :func:`demo_split`),
 ``summary.json`` (:class:`~acganirl.summary.RunSummary`), ``metrics.csv`` (every
 true-reward evaluation of every phase, with ``phase`` and both the run's and the
-phase's interactions), ``learning_curve.png``, ``reward.msgpack`` (r_phi), and one
+phase's interactions), ``learning_curve.png``, ``reward.msgpack`` (r_phi), ``policy.msgpack``
+(pi_k's final actor), ``profile.json`` (each phase's wall time by component), and one
 sub-directory per learner (``generator/``, ``irl/``) with its own checkpoints,
 losses and episodes. ``resume`` continues a run from wherever it stopped.
 """
@@ -44,7 +45,7 @@ import numpy as np
 
 from acganirl.adversarial.ac_generator import train_generator, virtual_episodes
 from acganirl.adversarial.gan import NoiseGAN
-from acganirl.algorithms import BC_PHASE, GENERATOR, IRL_PHASE, VIRTUAL, algorithm
+from acganirl.algorithms import ALGOS, BC_PHASE, GENERATOR, IRL_PHASE, VIRTUAL, Algo, algorithm  # noqa: F401
 from acganirl.bc import train_bc
 from acganirl.config import TrainConfig, to_dict
 from acganirl.demos import atomic_write_bytes, from_episodes
@@ -52,12 +53,12 @@ from acganirl.envs import EVAL_SEED_OFFSET, InteractionCounter, evaluate, make_e
 from acganirl.errors import UserError
 from acganirl.irl.reward import MaxEntReward
 from acganirl.pairs import PairScaler
-from acganirl.pipeline_config import (PipelineConfig, check_pipeline_config, demo_split, extend_budget,
-                                      read_extensions, read_pipeline_config)
+from acganirl.pipeline_config import (HELDOUT_SHARE, PipelineConfig, check_pipeline_config, demo_split,  # noqa: F401
+                                      extend_budget, read_extensions, read_pipeline_config)
 from acganirl.rl.learner import Learner
 from acganirl.rollout import episode_seeds
-from acganirl.run_files import (GENERATOR_DIR, IRL_DIR, IRL_START, LEARNING_CURVE, METRICS, POLICY, PROFILE, REWARD,
-                                 SPLIT, SUMMARY, VIRTUAL_DEMOS, VIRTUAL_META)
+from acganirl.run_files import (EXTENSIONS, GENERATOR_DIR, IRL_DIR, IRL_START, LEARNING_CURVE, METRICS,  # noqa: F401
+                                 POLICY, PROFILE, REWARD, SPLIT, SUMMARY, VIRTUAL_DEMOS, VIRTUAL_META)
 from acganirl.rundir import RunDir, write_json
 from acganirl.shipped_data import DEFAULT_DATA_DIR, save_expert
 from acganirl.summary import CloneResult, PolicyResult, RunSummary

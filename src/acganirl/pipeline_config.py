@@ -114,7 +114,7 @@ def demo_split(config: PipelineConfig,
         train, heldout, split = demos.split(n_heldout, config.seed)
         split = {"demos": str(config.demos), **split}
     else:
-        from acganirl.shipped_data import DEFAULT_DATA_DIR, shipped  # reads expert files too: loads JAX
+        from acganirl.shipped_data import DEFAULT_DATA_DIR, shipped
 
         try:
             train, heldout, entry = shipped(config.env_id, DEFAULT_DATA_DIR if data_dir is None else data_dir)

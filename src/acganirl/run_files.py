@@ -52,6 +52,10 @@ EXTENSIONS = "extensions.json"
 GENERATOR_DIR = GENERATOR
 IRL_DIR = IRL_PHASE
 
+# --- an expert run's folder (acganirl expert) adds --------------------------------------------
+EXPERT_LEVELS = "expert_levels.json"
+"""The levels the run shipped, [[set name, target], ...]: a resumed run never ships them again."""
+
 # --- written by acganirl bench -----------------------------------------------------------------
 BENCH_RECORD = "bench.json"
 BENCH_ERROR = "error.json"

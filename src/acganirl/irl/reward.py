@@ -162,6 +162,8 @@ class MaxEntReward:
 
     def expert_log_probs(self, log_prob: LogProbFn, batch: dict[str, np.ndarray]) -> np.ndarray:
         """log pi_k(a_E | s_E) of the current behaviour policy ``log_prob`` at demonstration pairs (raw units)."""
+        if log_prob is None:
+            raise ValueError("the discriminator objective needs the behaviour policy's log-density: pass log_prob")
         return log_prob(batch["raw_obs"], batch["raw_actions"])
 
     def update(self, buffer: ReplayBuffer, log_prob: LogProbFn | None = None) -> dict[str, float]:

@@ -182,7 +182,7 @@ class Learner:
         try:
             config = from_dict(TrainConfig, run.read_config())
         except (TypeError, ValueError) as exc:
-            raise UserError(f"{run.path / 'config.json'} is not a training config ({exc})") from None
+            raise UserError(f"{run.path / run_files.CONFIG} is not a training config ({exc})") from None
         checkpoint = run.load_checkpoint()
         learner = cls(config, env=env, run_dir=run_dir, _resume=True, **kwargs)
         learner.load_state_dict(checkpoint)
@@ -463,7 +463,8 @@ class Learner:
             self.interactions_to_expert = state["interactions_to_expert"]
             self.stopped_early = state["stopped_early"]
             self.wall_time_before = state.get("wall_time_s", 0.0)
-            self.profile = Profile(state.get("profile"))
+            # a checkpoint from before profiles were kept: its earlier time is one "unprofiled" component
+            self.profile = Profile(state["profile"] if "profile" in state else {"unprofiled": self.wall_time_before})
             if self.reward_learner is not None:
                 self.reward_learner.load_state_dict(state["reward_learner"])
                 self.reward_params = self.reward_learner.params
