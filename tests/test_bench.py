@@ -407,3 +407,33 @@ def test_the_figures_band_is_a_bootstrap_interval_of_the_mean_within_the_runs_va
     assert low[2] == high[2] == 1000.0
     single_x, single_mean, single_low, _ = mean_band([[(0, 3.0)]])
     assert single_mean[0] == 3.0 and np.isnan(single_low[0])  # one run: no band
+
+
+COMMITTED = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "mujoco"
+
+
+def test_the_report_of_committed_runs_is_rebuilt_from_their_summaries(tmp_path, capsys):
+    """The quick tier's report test: the committed Hopper-v5 runs (80,000 interactions, 3 seeds, four
+    algorithms) reused by config key and reported, with metric 1 as their summary.json files give it."""
+    store = tmp_path / "store"
+    for run in sorted(COMMITTED.glob("*-Hopper-v5-s[0-2]")):
+        shutil.copytree(run, store / run.name)
+    suite = tmp_path / "suite.toml"
+    suite.write_text('name = "committed-hopper"\npreset = "tuned"\nalgos = ["ac-gan-irl", "gan-irl", "irl", "bc"]\n'
+                     'envs = ["Hopper-v5"]\nseeds = [0, 1, 2]\n[per_env."Hopper-v5"]\ntotal_steps = 80000\n')
+    assert cli_main(["bench", "--suite-file", str(suite), "--report-only", "--store", str(store),
+                     "--out", str(tmp_path / "out")]) == 0
+    assert "12 finished (reused)" in capsys.readouterr().out
+    rows = read_csv(tmp_path / "out" / "runs.csv")
+    assert {r["row"] for r in rows} == {"ac-gan-irl", "gan-irl", "irl", "bc", "generator-only"}
+    assert all(r["status"] == "finished" for r in rows) and len(rows) == 15  # 12 runs, 3 generator-only rows
+    reached = []
+    for seed in range(3):
+        summary = json.loads((COMMITTED / f"ac-gan-irl-Hopper-v5-s{seed}" / "summary.json").read_text())
+        (row,) = [r for r in rows if r["row"] == "ac-gan-irl" and r["seed"] == str(seed)]
+        assert int(row["interactions_to_expert"]) == summary["policy"]["interactions_to_expert"]
+        assert float(row["final_return"]) == summary["policy"]["final_return"]
+        reached.append(summary["policy"]["interactions_to_expert"])
+    mean, spread = sum(reached) / 3, math.sqrt(sum((x - sum(reached) / 3) ** 2 for x in reached) / 3)
+    line = next(l for l in (tmp_path / "out" / "report.md").read_text().splitlines() if l.startswith("| ac-gan-irl "))
+    assert f"{mean:.0f} +- {spread:.0f}" in line and "3/3" in line
