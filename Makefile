@@ -31,7 +31,7 @@ test-all: test
 	touch $@
 
 bench-throughput: install .venv-sb3/bin/python
-	$(BIN)/python benchmarks/throughput.py --sb3-python .venv-sb3/bin/python --out benchmarks/results/throughput-hopper.json
+	$(BIN)/python benchmarks/throughput.py --peers-python .venv-sb3/bin/python --out benchmarks/results/throughput-peers-hopper.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -12,10 +12,12 @@ Measured in one run, in this order:
      its FLOPs from XLA's cost analysis of one step;
   4. the full learner (env steps + acting + buffer + updates), steady state after
      the first compiled call, evaluation off;
-  5. Stable-Baselines3 DDPG at the same setting, in a separate virtual environment
-     (``--sb3-python``), for the same number of steps.
+  5. with ``--peers-python`` (a venv of ``requirements-sb3.txt``): the learner with TD3, then the
+     peers at the same setting for the same number of steps (``peer_rate.py``): Stable-Baselines3
+     DDPG and TD3 and sbx DDPG and TD3 at one update per env step (train_freq 1, gradient_steps 1),
+     and sbx at the learner's own layout (``--train-every`` env steps, then as many gradient steps).
 
-    python benchmarks/throughput.py --sb3-python .venv-sb3/bin/python --out benchmarks/results/throughput.json
+    python benchmarks/throughput.py --peers-python .venv-sb3/bin/python --out benchmarks/results/throughput.json
 """
 
 from __future__ import annotations
@@ -121,9 +123,9 @@ def acting_cost(agent: DDPG, obs_dim: int, calls: int = 3000) -> tuple[float, fl
     return numpy_us, jit_us
 
 
-def learner_rate(env_id: str, total: int, train_every: int, learning_starts: int) -> dict:
+def learner_rate(env_id: str, total: int, train_every: int, learning_starts: int, td3: bool = False) -> dict:
     cfg = TrainConfig(env_id=env_id, total_steps=total, learning_starts=learning_starts, train_every=train_every,
-                      eval_every=10**9, progress=False, agent=AgentConfig(td3=False, batch_size=256, hidden=(256, 256)))
+                      eval_every=10**9, progress=False, agent=AgentConfig(td3=td3, batch_size=256, hidden=(256, 256)))
     learner = Learner(cfg)
     while learner.t < learning_starts + train_every:  # random phase and the first (compiling) update call
         learner.step()
@@ -147,11 +149,19 @@ def learner_rate(env_id: str, total: int, train_every: int, learning_starts: int
             "host_us_per_step": (elapsed - update_time) / steps * 1e6}
 
 
-def sb3_rate(python: str, env_id: str, total: int, learning_starts: int) -> dict:
-    out = subprocess.run([python, str(HERE / "sb3_ddpg.py"), "--env", env_id, "--total", str(total),
-                          "--learning-starts", str(learning_starts)], capture_output=True, text=True, timeout=3600)
+PEERS = (("sb3", "ddpg", 1, 1), ("sb3", "td3", 1, 1), ("sbx", "ddpg", 1, 1), ("sbx", "td3", 1, 1))
+"""(library, algorithm, train_freq, gradient_steps) of the peer rows; sbx also runs at the learner's layout."""
+
+
+def peer_rate(python: str, library: str, algo: str, env_id: str, total: int, learning_starts: int,
+              train_freq: int, gradient_steps: int) -> dict:
+    """One peer row, in a subprocess of the benchmark-only venv (``peer_rate.py``)."""
+    out = subprocess.run([python, str(HERE / "peer_rate.py"), "--library", library, "--algo", algo, "--env", env_id,
+                          "--total", str(total), "--learning-starts", str(learning_starts), "--train-freq",
+                          str(train_freq), "--gradient-steps", str(gradient_steps)],
+                         capture_output=True, text=True, timeout=3600)
     if out.returncode != 0:
-        raise SystemExit(f"SB3 benchmark failed:\n{out.stderr[-2000:]}")
+        raise SystemExit(f"{library} {algo} benchmark failed:\n{out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -165,7 +175,8 @@ def main() -> None:
     p.add_argument("--scan-unroll", type=int, default=AgentConfig().scan_unroll)
     p.add_argument("--batch-scaling", action="store_true", help="also time the update at batch 64, 256 and 1024")
     p.add_argument("--skip-learner", action="store_true", help="measure the matmuls and the update only")
-    p.add_argument("--sb3-python", default=None, help="python of a venv with stable-baselines3 and torch==2.13.0")
+    p.add_argument("--sb3-python", "--peers-python", dest="peers_python", default=None,
+                   help="python of the benchmark-only venv (benchmarks/requirements-sb3.txt: SB3, torch, sbx)")
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args()
 
@@ -202,12 +213,21 @@ def main() -> None:
     print(f"acganirl learner: {lr['steps_per_s']:.0f} env steps/s (update {lr['update_share']:.0%} of the time, "
           f"host {lr['host_us_per_step']:.0f} us/step)", flush=True)
 
-    if args.sb3_python:
-        sb3 = sb3_rate(args.sb3_python, args.env, args.learning_starts + args.steps, args.learning_starts)
-        results["sb3"] = sb3
-        results["speedup_vs_sb3"] = lr["steps_per_s"] / sb3["steps_per_s"]
-        print(f"SB3 DDPG: {sb3['steps_per_s']:.0f} env steps/s (torch {sb3['torch']}); "
-              f"acganirl is {results['speedup_vs_sb3']:.2f}x", flush=True)
+    if args.peers_python:
+        td3 = learner_rate(args.env, args.learning_starts + args.train_every + args.steps, args.train_every,
+                           args.learning_starts, td3=True)
+        results["acganirl_td3"] = td3
+        print(f"acganirl learner, TD3: {td3['steps_per_s']:.0f} env steps/s", flush=True)
+        ours = {"ddpg": lr["steps_per_s"], "td3": td3["steps_per_s"]}
+        layouts = [*PEERS, *((lib, algo, args.train_every, args.train_every) for lib, algo, *_ in PEERS if lib == "sbx")]
+        results["peers"] = []
+        for library, algo, freq, grads in layouts:
+            row = peer_rate(args.peers_python, library, algo, args.env, args.learning_starts + args.steps,
+                            args.learning_starts, freq, grads)
+            row["acganirl_speedup"] = ours[algo] / row["steps_per_s"]
+            results["peers"].append(row)
+            print(f"{library} {algo.upper()} (train_freq {freq}, gradient_steps {grads}): {row['steps_per_s']:.0f} env "
+                  f"steps/s ({row['versions']}); acganirl {algo.upper()} is {row['acganirl_speedup']:.2f}x", flush=True)
     write(results, args.out)
 
 
