@@ -44,17 +44,25 @@ def demo(run_dir: Path = Path("runs/demo"), steps: int = 40_000, seed: int = 0) 
     print(f"  learning curve: {pipeline.run_dir.path / LEARNING_CURVE}")
 
 
-def shipped_sets(episodes: int = 5, data_dir: Path | None = None) -> None:
+def shipped_sets(episodes: int = 5, data_dir: Path | None = None, measure_random: tuple[str, ...] = ()) -> None:
     """Evaluate the shipped InvertedPendulum-v5 expert and print the table of every shipped expert and demonstration set.
 
     Args:
         episodes: evaluation episodes of the InvertedPendulum-v5 expert.
         data_dir: folder with demos/ and experts/ (default: the data/ folder of the installed acganirl package).
+        measure_random: first measure the uniform-random policy's return on these envs (100 episodes, fixed
+            seeds) and record it in the manifest: R_random of the normalised return.
     """
     from acganirl.shipped_data import DEFAULT_DATA_DIR
     from acganirl.tables import shipped_table
 
     data_dir = data_dir or DEFAULT_DATA_DIR
+    if measure_random:
+        from acganirl.normalise import record_random_return
+
+        for env_id in measure_random:
+            record = record_random_return(env_id, data_dir)
+            print(f"{env_id}: random policy {record['mean']:.1f} +- {record['std']:.1f} over {record['episodes']} episodes")
     print(shipped_table(data_dir, evaluate_episodes=episodes, evaluate_names=("InvertedPendulum-v5",)))
 
 

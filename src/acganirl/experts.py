@@ -53,21 +53,25 @@ class ExpertLevel:
     worst: float | None = 0.5
     """With a band and a positive target: every episode must also return at least ``worst * target``,
     so that a mediocre expert is consistently mediocre rather than a mix of good runs and failures."""
+    steady: float | None = None
+    """Also ask that the episodes spread (max - min) by at most ``steady * mean``: the few-demo protocol
+    draws one episode, which then stands for the expert only if the expert is steady."""
 
     def accepts(self, returns) -> bool:
         returns = np.atleast_1d(np.asarray(returns, np.float64))
         mean = returns.mean()
+        steady = self.steady is None or bool(returns.max() - returns.min() <= self.steady * abs(mean))
         if self.band is None:
-            return bool(mean >= self.target)
+            return bool(mean >= self.target) and steady
         consistent = self.worst is None or self.target <= 0 or bool(returns.min() >= self.worst * self.target)
-        return bool(abs(mean - self.target) <= self.band * abs(self.target)) and consistent
+        return bool(abs(mean - self.target) <= self.band * abs(self.target)) and consistent and steady
 
     def describe(self) -> str:
-        if self.band is None:
-            return f"mean >= {self.target:g}"
-        rule = f"|mean - {self.target:g}| <= {self.band:g} * {abs(self.target):g}"
-        if self.worst is not None and self.target > 0:
+        rule = f"mean >= {self.target:g}" if self.band is None else f"|mean - {self.target:g}| <= {self.band:g} * {abs(self.target):g}"
+        if self.band is not None and self.worst is not None and self.target > 0:
             rule += f" and every episode >= {self.worst * self.target:g}"
+        if self.steady is not None:
+            rule += f" and max - min <= {self.steady:g} * mean"
         return rule
 
     def set_name(self, env_id: str) -> str:
@@ -83,6 +87,8 @@ class ExpertRecipe:
     td3: bool = True
     learning_starts: int = 10_000
     eval_every: int = 1_000
+    train_every: int = 1_000
+    """Env steps per update call (``TrainConfig.train_every``); 2 is TD3's published one update per step."""
 
 
 EXPERT_RECIPES: dict[str, ExpertRecipe] = {
@@ -94,6 +100,12 @@ EXPERT_RECIPES: dict[str, ExpertRecipe] = {
     # Its paper level therefore asks only for the mean within 10%, as the paper's setting does.
     "HalfCheetah-v5": ExpertRecipe((ExpertLevel("", 850.0, worst=None), ExpertLevel("strong", 4000.0, band=None)),
                                    1_000_000),
+    # One update call per 2 env steps (TD3's published schedule; the policy delay needs an even count): a
+    # Walker2d-v5 run at 1,000 env steps per call was at 290-560 from 20,000 to 166,000 interactions.
+    "Walker2d-v5": ExpertRecipe((ExpertLevel("strong", 4000.0, band=None, steady=0.25),), 1_000_000,
+                                eval_every=5_000, train_every=2),
+    "Ant-v5": ExpertRecipe((ExpertLevel("strong", 4000.0, band=None, steady=0.25),), 1_000_000,
+                           eval_every=5_000, train_every=2),
 }
 
 
@@ -142,7 +154,7 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
     config = TrainConfig(
         env_id=env_id, seed=seed, total_steps=max_steps or recipe.max_steps,
         agent=AgentConfig(td3=recipe.td3), learning_starts=recipe.learning_starts,
-        eval_every=recipe.eval_every, eval_episodes=5, progress=progress, normalize_obs=False,
+        eval_every=recipe.eval_every, train_every=recipe.train_every, eval_episodes=5, progress=progress, normalize_obs=False,
     )
     pending = list(recipe.levels)
     entries: list[dict] = []

@@ -83,7 +83,8 @@ class Pipeline:
         self.demos, _, split = demo_split(config, data_dir)
         self.low, self.high = env.action_space.low, env.action_space.high
         self.scaler = PairScaler.from_data(self.demos.obs, self.low, self.high)
-        self.expert_return = config.expert_return if config.expert_return is not None else float(self.demos.returns.mean())
+        self.expert_return = config.expert_return if config.expert_return is not None else float(
+            split["split_mean_return"] if config.expert_level == "set" else np.mean(split["train_returns"]))
         if overwrite and not _resume and Path(run_dir).is_dir():
             shutil.rmtree(run_dir)  # a fresh run must not pick up an old run's phases
         self.run_dir = RunDir.open_existing(run_dir) if _resume else RunDir.create(run_dir, to_dict(config))

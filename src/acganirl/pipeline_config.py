@@ -13,13 +13,14 @@ import datetime as dt
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
+import numpy as np
 import tyro
 
 from acganirl.algorithms import Algo, algorithm
 from acganirl.config import BCConfig, GANConfig, GeneratorRewardConfig, MaxEntConfig, TrainConfig, from_dict, to_dict
-from acganirl.demos import Demonstrations, load_demos
+from acganirl.demos import FLAG_FIELDS, FLOAT_FIELDS, Demonstrations, load_demos
 from acganirl.errors import UserError
 from acganirl.run_files import CONFIG, EXTENSIONS, IRL_DIR, SUMMARY
 from acganirl.rundir import RunDir, write_json
@@ -41,11 +42,19 @@ class PipelineConfig:
     total_steps: Annotated[int, tyro.conf.arg(aliases=("--steps",))] = 60_000
     """Budget of the whole run in environment interactions, the generator's included."""
     demos: str | None = None
-    """Demonstration file (.npz), part of it held out (:func:`demo_split`); default: the shipped set for ``env_id``."""
+    """Demonstration file (.npz), part of it held out (:func:`demo_split`); default: the shipped set ``demo_set``."""
+    demo_set: str | None = None
+    """A shipped set by name (``acganirl shipped`` lists them, e.g. Hopper-v5-strong); default: ``env_id``'s own."""
     n_demos: int = 32
     """Training demonstrations used (the first n episodes of the training split; the paper uses 32)."""
+    demo_subsample: int = 1
+    """Keep 1 in k transitions of each training episode (DAC's protocol: 20), from an offset in [0, k) drawn
+    per episode with the run's seed; 1 keeps every transition."""
     expert_return: float | None = None
-    """The expert's return for metric 1; default: the mean return of the training demonstrations."""
+    """The expert's return for metric 1; default: ``expert_level``."""
+    expert_level: Literal["demos", "set"] = "demos"
+    """The default expert return: the mean return of the ``n_demos`` whole episodes given (demos), or of every
+    episode of the training split (set: the expert's level, which the few-demo protocol normalises by)."""
     expert_fraction: float = 1.0
     """Metric 1 counts an evaluation reaching this fraction of ``expert_return``."""
     stop_at_expert: bool = False
@@ -79,6 +88,10 @@ def check_pipeline_config(config: PipelineConfig) -> None:
     algo = algorithm(config.algo)
     if config.total_steps <= 0 or config.n_demos <= 0 or config.virtual_steps < 0:
         raise UserError("total_steps and n_demos must be positive and virtual_steps non-negative")
+    if config.demo_subsample < 1:
+        raise UserError(f"demo_subsample must be at least 1, got {config.demo_subsample}")
+    if config.demos is not None and config.demo_set is not None:
+        raise UserError("give either demos (a file) or demo_set (a shipped set), not both")
     if algo.has_generator and config.generator_steps >= config.total_steps:
         raise UserError(f"generator_steps={config.generator_steps} leaves nothing of total_steps={config.total_steps} "
                         "for the IRL phase")
@@ -103,7 +116,10 @@ def demo_split(config: PipelineConfig,
 
     Shipped sets keep their shipped split (from ``data_dir``, default: the package's shipped data). A file
     of E episodes given with ``demos`` holds out max(1, floor(HELDOUT_SHARE * E)) episodes, drawn with the
-    run's seed, but never so many that fewer than ``n_demos`` remain (none when E == n_demos).
+    run's seed, but never so many that fewer than ``n_demos`` remain (none when E == n_demos). With
+    ``demo_subsample`` k > 1 the training episodes keep 1 in k transitions (:func:`subsample`). The record
+    also holds the whole training episodes' returns (``train_returns``) and the mean return of every
+    episode of the training split (``split_mean_return``): the two defaults of the expert's return.
     """
     if config.demos is not None:
         from acganirl.envs import make_env
@@ -116,15 +132,40 @@ def demo_split(config: PipelineConfig,
     else:
         from acganirl.shipped_data import DEFAULT_DATA_DIR, shipped
 
+        name = config.demo_set or config.env_id
         try:
-            train, heldout, entry = shipped(config.env_id, DEFAULT_DATA_DIR if data_dir is None else data_dir)
+            train, heldout, entry = shipped(name, DEFAULT_DATA_DIR if data_dir is None else data_dir)
         except UserError as exc:
             raise UserError(f"{exc}; pass --demos PATH with demonstrations for {config.env_id}") from None
+        if entry["env_id"] != config.env_id:
+            raise UserError(f"shipped set {name} holds {entry['env_id']} demonstrations, not {config.env_id}")
         split = {"demos": f"shipped {entry['name']}", **entry["split"]}
     if train.n_episodes < config.n_demos:
         raise UserError(f"n_demos={config.n_demos} but the demonstrations hold {train.n_episodes} episodes")
     split["train"] = split["train"][: config.n_demos]
-    return train.select(list(range(config.n_demos))), heldout, split
+    split["split_mean_return"] = float(train.returns.mean())
+    used = train.select(list(range(config.n_demos)))
+    split["train_returns"] = [float(r) for r in used.returns]
+    if config.demo_subsample > 1:
+        used, split["subsample_offsets"] = subsample(used, config.demo_subsample, config.seed)
+        split["demo_subsample"] = config.demo_subsample
+    return used, heldout, split
+
+
+def subsample(demos: Demonstrations, every: int, seed: int) -> tuple[Demonstrations, list[int]]:
+    """Each episode's transitions o, o + k, o + 2k, ... (k = ``every``), the offset o drawn per episode
+    from ``default_rng([seed, 20])``; (the subsampled set, the offsets). Each kept transition keeps its own
+    s' and flags; an episode shorter than its offset keeps its first transition."""
+    offsets = np.random.default_rng([seed, 20]).integers(0, every, size=demos.n_episodes)
+    rows = []
+    for e, offset in enumerate(offsets):
+        lo, hi = demos.episode_starts[e], demos.episode_starts[e + 1]
+        rows.append(np.arange(lo + min(int(offset), hi - lo - 1), hi, every))
+    lengths = [len(r) for r in rows]
+    keep = np.concatenate(rows)
+    arrays = {name: getattr(demos, name)[keep] for name in FLOAT_FIELDS + FLAG_FIELDS}
+    starts = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+    return Demonstrations(demos.env_id, **arrays, episode_starts=starts), offsets.tolist()
 
 
 # --- budget extensions ---------------------------------------------------------------------------

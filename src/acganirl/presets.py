@@ -81,7 +81,19 @@ def paper(base: PipelineConfig) -> PipelineConfig:
                                             steps_per_update=per_call(base.generator_reward.steps_per_update)))
 
 
-PRESETS: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {"tuned": tuned, "paper": paper}
+def few_demo(base: PipelineConfig) -> PipelineConfig:
+    """One demonstration of a strong expert (``acganirl bench --suite few-demo``): the tuned preset with TD3
+    in both learner phases, and AC-GAN-IRL's shares of a 300,000-interaction budget (30% generator, 5% D_vir).
+
+    A starting point, not a result: BENCHMARKS.md ("One demonstration of a strong expert") has the runs
+    measured with it so far and what they do not yet reach.
+    """
+    cfg = tuned(base)
+    return replace(cfg, generator=_td3(cfg.generator), policy=_td3(cfg.policy), generator_steps=90_000,
+                   virtual_steps=15_000)
+
+
+PRESETS: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {"tuned": tuned, "paper": paper, "few-demo": few_demo}
 
 
 def preset_config(name: str, **fields) -> PipelineConfig:

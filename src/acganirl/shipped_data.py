@@ -85,6 +85,17 @@ def update_manifest(path: str | os.PathLike, entry: dict) -> None:
         write_json(path, manifest)
 
 
+def update_manifest_table(path: str | os.PathLike, table: str, key: str, record: dict) -> None:
+    """Add or replace ``manifest[table][key]`` (e.g. the ``random_policy`` returns), under the same lock."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        manifest = read_manifest(path) if path.exists() else {"sets": {}}
+        manifest[table] = dict(sorted({**manifest.get(table, {}), key: record}.items()))
+        write_json(path, manifest)
+
+
 def shipped(name: str, data_dir: str | os.PathLike = DEFAULT_DATA_DIR) -> tuple[Demonstrations, Demonstrations, dict]:
     """(train, held-out, manifest entry) of a shipped set, e.g. ``shipped("Hopper-v5")``; checks its sha256."""
     manifest = read_manifest(manifest_path(data_dir))

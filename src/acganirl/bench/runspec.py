@@ -46,7 +46,7 @@ def expand(suite: Suite) -> list[RunSpec]:
     for env_id in suite.envs:
         for setting in suite.settings:
             for algo in suite.algos:
-                if not setting.applies_to(algo):
+                if not setting.applies_to(algo, env_id):
                     continue
                 for seed in suite.seeds:
                     where = f"suite {suite.name}, {algo} on {env_id}, setting {setting.name}"

@@ -6,7 +6,7 @@ env's budget lives) and per setting. Overrides are :class:`PipelineConfig`
 fields by dotted path (``"generator.agent.actor_lr"``) or as nested tables.
 The generator-only row is not a run: it is read from the AC-GAN-IRL runs.
 
-Built-in suites (:data:`SUITES`): ``paper``, ``lr`` and ``smoke``. A suite file
+Built-in suites (:data:`SUITES`): ``paper``, ``lr``, ``smoke`` and ``few-demo``. A suite file
 (TOML or JSON, :func:`load_suite_file`) has the same fields::
 
     name = "pendulum"
@@ -23,6 +23,7 @@ Built-in suites (:data:`SUITES`): ``paper``, ``lr`` and ``smoke``. A suite file
     [[settings]]
     name = "lr=1e-3"
     algos = ["ac-gan-irl"]          # optional: the setting's runs are made for these algos only
+    envs = ["Pendulum-v1"]          # optional: and on these envs only
     overrides = { "generator.agent.actor_lr" = 1e-3, "generator.agent.critic_lr" = 1e-3 }
 
 **The paper's budgets.** The paper trains "nearly 10,000, 20,000 and 30,000 iterations"
@@ -49,14 +50,15 @@ from acganirl.presets import PRESETS
 
 @dataclass(frozen=True)
 class Setting:
-    """A named set of config overrides, for every algorithm of the suite or only for ``algos``."""
+    """A named set of config overrides, for every algorithm and env of the suite or only for ``algos`` and ``envs``."""
 
     name: str
     overrides: dict = field(default_factory=dict)
     algos: tuple[str, ...] | None = None
+    envs: tuple[str, ...] | None = None
 
-    def applies_to(self, algo: str) -> bool:
-        return self.algos is None or algo in self.algos
+    def applies_to(self, algo: str, env_id: str | None = None) -> bool:
+        return (self.algos is None or algo in self.algos) and (env_id is None or self.envs is None or env_id in self.envs)
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,8 @@ class Suite:
     metric2_at: tuple[float, ...] = (0.25, 0.5, 1.0)
     """Metric 2 is reported at these fractions of each env's budget."""
     description: str = ""
+    normalised: bool = False
+    """Also report normalised returns, aggregated over envs (:mod:`acganirl.bench.normalised_section`)."""
 
 
 # --- the paper's experiments ------------------------------------------------------------------
@@ -146,7 +150,21 @@ SMOKE = Suite(
     metric2_at=(0.5, 1.0),
     description="The same machinery on tiny budgets: 10 runs of 2,000 interactions on InvertedPendulum-v5.")
 
-SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE)}
+# --- one demonstration of a strong expert -------------------------------------------------------
+FEW_DEMO_ENVS = ("Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5")
+FEW_DEMO_BUDGET = 300_000
+FEW_DEMO = Suite(
+    name="few-demo", preset="few-demo", algos=ALGOS, envs=FEW_DEMO_ENVS, seeds=(0, 1, 2),
+    per_env={env_id: {"demo_set": f"{env_id}-strong"} for env_id in FEW_DEMO_ENVS},
+    common={"total_steps": FEW_DEMO_BUDGET, "expert_level": "set"},
+    settings=(Setting("1 episode", {"n_demos": 1}),
+              Setting("4 episodes, 1 in 20", {"n_demos": 4, "demo_subsample": 20}, envs=("Hopper-v5", "Walker2d-v5"))),
+    metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
+    description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
+                "20 transitions (DAC's protocol) on two; 300,000 interactions per run; normalised returns, their "
+                "interquartile mean over tasks with stratified bootstrap intervals.")
+
+SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE, FEW_DEMO)}
 
 
 def named_suite(name: str) -> Suite:
@@ -156,7 +174,8 @@ def named_suite(name: str) -> Suite:
 
 
 # --- suite files -------------------------------------------------------------------------------
-SUITE_KEYS = {"name", "algos", "envs", "seeds", "per_env", "preset", "common", "settings", "metric2_at", "description"}
+SUITE_KEYS = {"name", "algos", "envs", "seeds", "per_env", "preset", "common", "settings", "metric2_at", "description",
+              "normalised"}
 
 
 def load_suite_file(path: str | Path) -> Suite:
@@ -209,15 +228,17 @@ def suite_from_dict(data: dict, where: str = "suite") -> Suite:
         raise UserError(f"{where}: name must be a non-empty string")
     return Suite(name=data["name"], algos=algos, envs=envs, seeds=tuple(seeds), per_env=per_env, preset=preset,
                  common=_table(data.get("common", {}), "common", where), settings=settings,
-                 metric2_at=tuple(float(x) for x in metric2_at), description=str(data.get("description", "")))
+                 metric2_at=tuple(float(x) for x in metric2_at), description=str(data.get("description", "")),
+                 normalised=_flag(data.get("normalised", False), "normalised", where))
 
 
 def suite_to_dict(suite: Suite) -> dict:
     """The suite as plain data (``suite.json`` of a results directory; :func:`suite_from_dict` reads it back)."""
     return {"name": suite.name, "description": suite.description, "preset": suite.preset, "algos": list(suite.algos),
             "envs": list(suite.envs), "seeds": list(suite.seeds), "metric2_at": list(suite.metric2_at),
-            "common": suite.common, "per_env": suite.per_env,
-            "settings": [{"name": s.name, "overrides": s.overrides, **({"algos": list(s.algos)} if s.algos else {})}
+            "common": suite.common, "per_env": suite.per_env, "normalised": suite.normalised,
+            "settings": [{"name": s.name, "overrides": s.overrides, **({"algos": list(s.algos)} if s.algos else {}),
+                          **({"envs": list(s.envs)} if s.envs else {})}
                          for s in suite.settings]}
 
 
@@ -236,10 +257,17 @@ def _table(value, key: str, where: str) -> dict:
 def _setting(value, index: int, where: str) -> Setting:
     if not isinstance(value, dict) or not isinstance(value.get("name"), str):
         raise UserError(f"{where}: settings[{index}] must be a table with a name")
-    unknown = set(value) - {"name", "overrides", "algos"}
+    unknown = set(value) - {"name", "overrides", "algos", "envs"}
     if unknown:
         raise UserError(f"{where}: settings[{index}] has unknown field(s) {', '.join(sorted(unknown))} "
-                        "(a setting has name, overrides and algos)")
-    algos = value.get("algos")
+                        "(a setting has name, overrides, algos and envs)")
+    algos, envs = value.get("algos"), value.get("envs")
     return Setting(value["name"], _table(value.get("overrides", {}), f"settings[{index}].overrides", where),
-                   None if algos is None else _names(algos, f"settings[{index}].algos", where))
+                   None if algos is None else _names(algos, f"settings[{index}].algos", where),
+                   None if envs is None else _names(envs, f"settings[{index}].envs", where))
+
+
+def _flag(value, key: str, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise UserError(f"{where}: {key} must be true or false")
+    return value

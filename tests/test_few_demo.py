@@ -1,0 +1,110 @@
+"""The few-demo protocol without training: its demonstrations, its normalisation, its suite."""
+
+import json
+
+import numpy as np
+import pytest
+
+from acganirl.bench.runspec import expand
+from acganirl.bench.suites import FEW_DEMO, FEW_DEMO_ENVS, SUITES, Setting, suite_from_dict, suite_to_dict
+from acganirl.demos import from_episodes
+from acganirl.errors import UserError
+from acganirl.experts import ExpertLevel
+from acganirl.normalise import expert_ratio, normalised_return, random_return
+from acganirl.pipeline_config import PipelineConfig, check_pipeline_config, demo_split, subsample
+
+
+def _episode(length, start):
+    t = np.arange(start, start + length, dtype=np.float32)[:, None]
+    flags = np.zeros(length, bool)
+    terminated = flags.copy()
+    terminated[-1] = True
+    return {"obs": t, "actions": np.zeros((length, 1), np.float32), "next_obs": t + 1,
+            "rewards": np.ones(length, np.float32), "terminated": terminated, "truncated": flags}
+
+
+def test_subsample_keeps_one_in_k_from_a_seeded_offset_per_episode():
+    demos = from_episodes("Pendulum-v1", [_episode(45, 0), _episode(7, 100)])
+    kept, offsets = subsample(demos, 20, seed=3)
+    expected = np.random.default_rng([3, 20]).integers(0, 20, size=2)
+    first = np.arange(expected[0], 45, 20)
+    second = [100 + min(int(expected[1]), 6) + k for k in range(0, 7 - min(int(expected[1]), 6), 20)]
+    assert offsets == expected.tolist()
+    assert kept.obs[:, 0].tolist() == [*first.tolist(), *second]
+    assert kept.next_obs[:, 0].tolist() == (kept.obs[:, 0] + 1).tolist()  # each pair keeps its own s'
+    assert kept.lengths.tolist() == [len(first), len(second)]
+    assert subsample(demos, 20, seed=3)[1] == offsets  # a function of the seed
+
+
+def test_one_strong_episode_and_the_sets_level():
+    config = PipelineConfig(env_id="Hopper-v5", demo_set="Hopper-v5-strong", n_demos=1, expert_level="set")
+    train, heldout, split = demo_split(config)
+    assert train.n_episodes == 1 and heldout.n_episodes == 8
+    assert split["demos"] == "shipped Hopper-v5-strong"
+    assert split["train_returns"] == pytest.approx([float(train.returns[0])])
+    whole, _, _ = demo_split(config.replace(n_demos=32))
+    assert split["split_mean_return"] == pytest.approx(float(whole.returns.mean()))
+    four, _, record = demo_split(config.replace(n_demos=4, demo_subsample=20))
+    assert four.n_transitions == sum(len(range(o, n, 20)) for o, n in zip(record["subsample_offsets"],
+                                                                           whole.lengths[:4]))
+    assert record["train_returns"] == pytest.approx(whole.returns[:4].tolist())  # the whole episodes' returns
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"demo_set": "Hopper-v5-strong"}, "holds Hopper-v5 demonstrations, not InvertedPendulum-v5"),
+    ({"demo_set": "Nope-v0"}, "no shipped demonstrations named 'Nope-v0'"),
+])
+def test_a_wrong_demo_set_is_one_line(changes, message):
+    with pytest.raises(UserError, match=message):
+        demo_split(PipelineConfig(**changes))
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"demo_subsample": 0}, "demo_subsample must be at least 1"),
+    ({"demos": "x.npz", "demo_set": "Hopper-v5-strong"}, "either demos"),
+])
+def test_bad_few_demo_settings_are_one_line(changes, message):
+    with pytest.raises(UserError, match=message):
+        check_pipeline_config(PipelineConfig(**changes))
+
+
+def test_normalised_return_and_the_random_policy_in_the_manifest():
+    assert normalised_return([17.6, 3017.6, 1517.6], 17.6, 3017.6).tolist() == pytest.approx([0, 1, 0.5])
+    assert expert_ratio([1500.0], 3000.0).tolist() == [0.5]
+    with pytest.raises(UserError, match="not above"):
+        normalised_return([1.0], 5.0, 5.0)
+    for env_id in FEW_DEMO_ENVS:
+        assert random_return(env_id) < 100  # measured: Hopper 17.6, HalfCheetah -295.5, Walker2d 1.5, Ant -58.3
+    with pytest.raises(UserError, match="acganirl shipped --measure-random Nope-v0"):
+        random_return("Nope-v0")
+
+
+def test_a_steady_level_rejects_a_spread_of_returns():
+    level = ExpertLevel("strong", 4000.0, band=None, steady=0.25)
+    assert level.accepts([4100.0, 4300.0, 4500.0])
+    assert not level.accepts([4100.0, 4300.0, 5500.0])  # spread 1400 > 0.25 * 4633
+    assert not level.accepts([3800.0, 3900.0])
+    assert level.describe() == "mean >= 4000 and max - min <= 0.25 * mean"
+
+
+def test_the_few_demo_suite_expands_to_its_protocol():
+    specs = expand(FEW_DEMO)
+    whole = [s for s in specs if s.setting == "1 episode"]
+    subsampled = [s for s in specs if s.setting != "1 episode"]
+    assert len(whole) == 4 * 4 * 3 and len(subsampled) == 2 * 4 * 3
+    assert {s.env_id for s in subsampled} == {"Hopper-v5", "Walker2d-v5"}
+    for s in specs:
+        c = s.config
+        assert c.total_steps == 300_000 and c.expert_level == "set" and c.demo_set == f"{s.env_id}-strong"
+        assert (c.n_demos, c.demo_subsample) == ((1, 1) if s.setting == "1 episode" else (4, 20))
+    assert len({s.key for s in specs}) == len(specs)
+    assert SUITES["few-demo"].normalised
+
+
+def test_setting_envs_and_normalised_survive_a_suite_file():
+    data = suite_to_dict(FEW_DEMO)
+    again = suite_from_dict(json.loads(json.dumps(data)))
+    assert again == FEW_DEMO
+    assert Setting("s", envs=("A-v0",)).applies_to("bc", "A-v0") and not Setting("s", envs=("A-v0",)).applies_to("bc", "B-v0")
+    with pytest.raises(UserError, match="normalised must be true or false"):
+        suite_from_dict({**data, "normalised": "yes"})
