@@ -14,3 +14,13 @@ if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
     os.environ["JAX_COMPILATION_CACHE_DIR"] = _cache
     os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
     atexit.register(shutil.rmtree, _cache, ignore_errors=True)
+
+
+def without_wall_times(path):
+    """A metrics.csv's rows without the ``wall_time_s`` column: what a resumed run repeats bit for bit."""
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert rows and all(row.pop("wall_time_s") for row in rows)  # present, and filled in, on every row
+    return rows

@@ -4,6 +4,7 @@ import gymnasium as gym
 import jax
 import numpy as np
 import pytest
+from conftest import without_wall_times
 
 from acganirl.config import AgentConfig, TrainConfig
 from acganirl.envs import InteractionCounter, make_env
@@ -118,8 +119,9 @@ def test_resume_drops_rows_written_after_the_checkpoint(tmp_path):
     resumed = Learner.resume(tmp_path / "part")
     assert resumed.t == 1000 and resumed.metrics.rows == 10
     resumed.run()
-    for name in ("metrics.csv", "episodes.csv"):
-        assert (tmp_path / "full" / name).read_bytes() == (tmp_path / "part" / name).read_bytes()
+    assert (tmp_path / "full" / "episodes.csv").read_bytes() == (tmp_path / "part" / "episodes.csv").read_bytes()
+    full, part = (without_wall_times(tmp_path / name / "metrics.csv") for name in ("full", "part"))
+    assert full == part and len(full) == 14
 
 
 def test_the_profile_accounts_for_the_run_and_survives_a_resume(tmp_path):

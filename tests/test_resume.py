@@ -9,6 +9,7 @@ import time
 
 import jax
 import numpy as np
+from conftest import without_wall_times
 
 TOTAL = 6_000
 ARGS = ["--env-id", "Pendulum-v1", "--total-steps", str(TOTAL), "--learning-starts", "400", "--train-every", "200",
@@ -58,6 +59,6 @@ def test_sigkill_then_resume_matches_uninterrupted_run(tmp_path):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
     for name in ("obs", "actions", "rewards"):
         np.testing.assert_array_equal(a["buffer"][name], b["buffer"][name])
-    assert (full / "metrics.csv").read_bytes() == (killed / "metrics.csv").read_bytes()
+    assert without_wall_times(full / "metrics.csv") == without_wall_times(killed / "metrics.csv")
     assert (full / "episodes.csv").read_bytes() == (killed / "episodes.csv").read_bytes()
     assert len((full / "metrics.csv").read_text().splitlines()) == 1 + TOTAL // 1000

@@ -24,8 +24,8 @@ demonstration split live in :mod:`acganirl.pipeline_config`.
 The run directory (its files named in :mod:`acganirl.run_files`) holds ``config.json``,
 ``split.json`` (the training and held-out demonstration episodes, :func:`demo_split`),
 ``summary.json`` (:class:`~acganirl.summary.RunSummary`), ``metrics.csv`` (every
-true-reward evaluation of every phase, with ``phase`` and both the run's and the
-phase's interactions), ``learning_curve.png``, ``reward.msgpack`` (r_phi), ``policy.msgpack``
+true-reward evaluation of every phase, with ``phase``, both the run's and the
+phase's interactions and the run's wall seconds), ``learning_curve.png``, ``reward.msgpack`` (r_phi), ``policy.msgpack``
 (pi_k's final actor), ``profile.json`` (each phase's wall time by component), and one
 sub-directory per learner (``generator/``, ``irl/``) with its own checkpoints,
 losses and episodes. ``resume`` continues a run from wherever it stopped.
@@ -286,16 +286,21 @@ class Pipeline:
         fields = ["phase", "interactions", "phase_interactions", "eval_return_mean", "eval_return_std",
                   "eval_length_mean", "critic_loss", "actor_loss", "q_mean", "disc_loss", "disc_accuracy_expert",
                   "disc_accuracy_generated", "disc_entropy", "gen_reward_mean", "reward_loss", "reward_expert_mean",
-                  "reward_sample_mean", "reward_ess"]
+                  "reward_sample_mean", "reward_ess", "wall_time_s"]
         rows = []
-        for phase, learner, start in ((GENERATOR, self.generator, 0), (IRL_PHASE, self.policy_learner, self.irl_start)):
+        earlier = sum(w for phase, w in self.phase_wall.items() if phase != IRL_PHASE)  # before the IRL phase
+        for phase, learner, start, wall_before in ((GENERATOR, self.generator, 0, 0.0),
+                                                   (IRL_PHASE, self.policy_learner, self.irl_start, earlier)):
             if learner is None:
                 continue
             for row in learner.evaluations:
-                rows.append({"phase": phase, **row, "phase_interactions": row["interactions"] - start})
+                wall = row.get("wall_time_s")  # the run's wall clock at the evaluation (absent in older runs)
+                rows.append({"phase": phase, **row, "phase_interactions": row["interactions"] - start,
+                             "wall_time_s": None if wall is None else wall_before + wall})
         if self.bc_result is not None:
             rows.append({"phase": BC_PHASE, "interactions": 0, "phase_interactions": 0,
-                         "eval_return_mean": self.bc_result.final_return, "eval_return_std": self.bc_result.return_std})
+                         "eval_return_mean": self.bc_result.final_return, "eval_return_std": self.bc_result.return_std,
+                         "wall_time_s": self.phase_wall.get(BC_PHASE)})
         text = io.StringIO()
         writer = csv.DictWriter(text, fields, extrasaction="ignore")
         writer.writeheader()

@@ -75,13 +75,19 @@ def _json_default(value):
 
 
 class CsvLog:
-    """An append-only CSV with a fixed header; ``truncate(n)`` keeps the first n rows."""
+    """An append-only CSV with a fixed header; ``truncate(n)`` keeps the first n rows.
+
+    An existing file keeps its own header: a run resumed by a newer version that logs more columns
+    appends rows in the file's columns (the new ones left out) rather than misaligned ones."""
 
     def __init__(self, path: Path, fields: list[str]):
         self.path, self.fields = Path(path), list(fields)
         if not self.path.exists():
             with open(self.path, "w", newline="") as f:
                 csv.writer(f).writerow(self.fields)
+        else:
+            with open(self.path, newline="") as f:
+                self.fields = next(csv.reader(f), self.fields)
         self.rows = self._count()
 
     def _count(self) -> int:

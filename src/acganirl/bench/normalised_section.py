@@ -152,8 +152,8 @@ def row_curve(outcome: Outcome, row: str) -> list[tuple[float, float]]:
     evaluations in order (AC-GAN-IRL: the generator's actor, then pi_k); a row read from another
     algorithm's run (generator-only) takes its own phase's.
     """
-    own = row == algorithm(outcome.spec.algo).rows[0].name
-    phases = algorithm(outcome.spec.algo).phases if own else (phase_of(row),)
+    algo = algorithm(outcome.spec.algo)
+    phases = algo.phases if row == algo.rows[0].name else (phase_of(row),)
     return [point for phase in phases for point in outcome.phase_evaluations(phase)]
 
 
@@ -171,25 +171,32 @@ def normalised_section(suite: Suite, outcomes: list[Outcome], out: Path) -> str:
     tidy = []
     for setting in suite.settings:
         runs = [o for o in outcomes if o.spec.setting == setting.name]
-        if not runs:
-            continue
-        envs = [e for e in suite.envs if any(o.spec.env_id == e for o in runs)]
-        mine = [s for s in scored if s.outcome.spec.setting == setting.name]
-        for env_id in envs:
-            parts += ["", env_table(env_id, setting.name, [o for o in runs if o.spec.env_id == env_id],
-                                    [s for s in mine if s.outcome.spec.env_id == env_id], randoms.get(env_id))]
-        aggregates = [aggregate_row(row, envs, [o for o in runs if row in rows_of(o)], mine)
-                      for row in ROWS if any(row in rows_of(o) for o in runs)]
-        tidy += [{"setting": setting.name, "row": a.row, "metric": metric, "point": point, "ci_low": low,
-                  "ci_high": high, "runs_per_task": len(a.seeds), "tasks": ";".join(a.tasks)}
-                 for a in aggregates for metric, (point, low, high) in a.estimates.items()]
-        parts += ["", aggregate_text(setting.name, aggregates)]
-        if mine:
-            figure = plot_setting(setting.name, envs, mine, aggregates,
-                                  out / "figures" / f"normalised-{_slug(setting.name)}.png")
-            parts += ["", f"![Normalised returns, {setting.name}](figures/{figure.name})"]
+        if runs:
+            text, rows = setting_part(suite, setting.name, runs,
+                                      [s for s in scored if s.outcome.spec.setting == setting.name], randoms, out)
+            parts += ["", text]
+            tidy += rows
     write_csv(out / "normalised_aggregate.csv", tidy, AGGREGATE_FIELDS)
     return "\n".join(parts)
+
+
+def setting_part(suite: Suite, setting: str, runs: list[Outcome], scored: list[ScoredRun],
+                 randoms: dict[str, float], out: Path) -> tuple[str, list[dict]]:
+    """A setting's per-env tables, its aggregate over tasks and its figure; the aggregate's CSV rows."""
+    envs = [e for e in suite.envs if any(o.spec.env_id == e for o in runs)]
+    parts = [env_table(env_id, setting, [o for o in runs if o.spec.env_id == env_id],
+                       [s for s in scored if s.outcome.spec.env_id == env_id], randoms.get(env_id))
+             for env_id in envs]
+    aggregates = [aggregate_row(row, envs, [o for o in runs if row in rows_of(o)], scored)
+                  for row in ROWS if any(row in rows_of(o) for o in runs)]
+    parts.append(aggregate_text(setting, aggregates))
+    if scored:
+        figure = plot_setting(setting, envs, scored, aggregates, out / "figures" / f"normalised-{_slug(setting)}.png")
+        parts.append(f"![Normalised returns, {setting}](figures/{figure.name})")
+    rows = [{"setting": setting, "row": a.row, "metric": metric, "point": point, "ci_low": low, "ci_high": high,
+             "runs_per_task": len(a.seeds), "tasks": ";".join(a.tasks)}
+            for a in aggregates for metric, (point, low, high) in a.estimates.items()]
+    return "\n\n".join(parts), rows
 
 
 def random_returns(envs) -> tuple[dict[str, float], dict[str, str]]:
@@ -247,7 +254,7 @@ def row_cells(row: str, n_runs: int, scored: list[ScoredRun]) -> list[str]:
 def median_interactions(values: list[int | None]) -> str:
     """The median over seeds, a run that never reached the threshold ranked above every count."""
     median = np.median([math.inf if v is None else v for v in values])
-    return f"{median:,.0f}" if np.isfinite(median) else "not reached"
+    return f"{median:,.0f}" if np.isfinite(median) else "median unreached"
 
 
 def _mean_std(values) -> str:
@@ -256,7 +263,8 @@ def _mean_std(values) -> str:
 
 # --- over tasks ------------------------------------------------------------------------------------
 def aggregate_row(row: str, envs: list[str], runs: list[Outcome], scored: list[ScoredRun]) -> Aggregate:
-    """The row's IQM and mean over the setting's ``envs`` (``runs``, ``scored``: the setting's, of the row)."""
+    """The row's IQM and mean over the setting's ``envs`` (``runs``: the setting's of the row; ``scored``: the
+    setting's)."""
     finals = {(s.outcome.spec.env_id, s.outcome.spec.seed): s.scores.final for s in scored if s.row == row}
     with_runs = [e for e in envs if any(o.spec.env_id == e for o in runs)]
     tasks = tuple(e for e in with_runs if any(env == e for env, _ in finals))
@@ -298,8 +306,8 @@ def _numpy_global_seed(seed: int):
 
 
 def aggregate_text(setting: str, aggregates: list[Aggregate]) -> str:
-    table = [[a.row, *(_interval(a.estimates.get(name)) for name in AGGREGATES), _runs_cell(a), ", ".join(a.tasks) or "-",
-              ", ".join(a.left_out) or "-"] for a in aggregates]
+    table = [[a.row, *(_interval(a.estimates.get(name)) for name in AGGREGATES), _runs_cell(a),
+              ", ".join(a.tasks) or "-", ", ".join(a.left_out) or "-"] for a in aggregates]
     header = ["row", *(f"{name} [{CONFIDENCE:.0%} CI]" for name in AGGREGATES), "runs per task", "tasks",
               "left out (no finished run)"]
     return "\n".join([f"### Over tasks, setting `{setting}`: final normalised return", "",
@@ -360,15 +368,16 @@ def plot_env_panel(ax, env_id: str, curves: dict[str, list[list[tuple[float, flo
         runs = curves.get(row)
         if not runs:
             continue
+        name = f"{label}, {len(runs)} seeds"
         if not ROW_ALGORITHM[row].interacts:  # one evaluation at no interactions: a level, not a curve
             levels = [c[-1][1] for c in runs]
-            ax.axhline(np.mean(levels), color=colour, linestyle=style, linewidth=1.4, label=f"{label}, {len(runs)}")
+            ax.axhline(np.mean(levels), color=colour, linestyle=style, linewidth=1.4, label=name)
             ax.axhspan(min(levels), max(levels), color=colour, alpha=0.12, linewidth=0)
             continue
         x, mean, low, high = mean_min_max(runs)
-        ax.plot(x, mean, color=colour, linestyle=style, linewidth=1.4, label=f"{label}, {len(runs)}")
+        ax.plot(x, mean, color=colour, linestyle=style, linewidth=1.4, label=name)
         ax.fill_between(x, low, high, color=colour, alpha=0.15, linewidth=0)
-    ax.axhline(THRESHOLD, color="grey", linestyle="--", linewidth=0.9)
+    ax.axhline(THRESHOLD, color="grey", linestyle="--", linewidth=0.9, label=f"{THRESHOLD:g}")
     ax.axhline(1.0, color="black", linestyle="--", linewidth=0.9, label="expert (1.0)")
     ax.set_xlabel("environment interactions (all phases)")
     ax.set_ylabel("normalised return")
@@ -387,7 +396,7 @@ def plot_iqm_panel(ax, aggregates: list[Aggregate]) -> None:
     ax.axvline(THRESHOLD, color="grey", linestyle="--", linewidth=0.9)
     ax.axvline(1.0, color="black", linestyle="--", linewidth=0.9)
     ax.set_xlabel("IQM of the final normalised return")
-    ax.set_title(f"over tasks: IQM, {CONFIDENCE:.0%} stratified bootstrap CI", fontsize=9)
+    ax.set_title(f"over tasks (runs x tasks): IQM, {CONFIDENCE:.0%} stratified bootstrap CI", fontsize=9)
     ax.grid(alpha=0.3, axis="x")
 
 

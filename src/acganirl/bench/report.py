@@ -12,6 +12,8 @@
       figures/*.png
       sample_quality.csv, sample-quality/ENV[-SETTING]/   D_vir against held-out demonstrations
                          (:mod:`acganirl.bench.sample_quality_section`)
+      normalised.csv, normalised_aggregate.csv   a suite with ``normalised`` (few-demo): normalised scores
+                         and their IQMs over tasks (:mod:`acganirl.bench.normalised_section`)
       runs/              a link to each run's directory in the store
 
 Which sections a suite gets follows from its settings: the learning-rate section (Table 5,
@@ -35,6 +37,7 @@ from acganirl.bench import aggregate
 from acganirl.bench.figures import plot_losses, plot_returns
 from acganirl.bench.records import (ID_FIELDS, RUN_FIELDS, Outcome, evaluation_rows, loss_rows, phase_of, run_rows,
                                     write_csv)
+from acganirl.bench.normalised_section import normalised_section
 from acganirl.bench.sample_quality_section import sample_quality_section
 from acganirl.bench.suites import Suite, suite_to_dict
 from acganirl.tables import markdown_table
@@ -72,6 +75,8 @@ def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[s
         parts.append(reduction_section(suite, outcomes, comparison))
     if lr:
         parts.append(learning_rate_section(suite, outcomes, lr, out))
+    if suite.normalised:
+        parts.append(normalised_section(suite, outcomes, out))
     samples = sample_quality_section(suite, outcomes, out)
     parts.append(samples.text)
     parts.append(failures_section(outcomes))

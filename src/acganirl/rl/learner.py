@@ -46,7 +46,7 @@ from acganirl.rundir import CsvLog, RunDir, write_json
 
 METRIC_FIELDS = [
     "interactions", "learner_steps", "episodes", "eval_return_mean", "eval_return_std", "eval_length_mean",
-    "train_return_recent", "critic_loss", "actor_loss", "q_mean",
+    "train_return_recent", "critic_loss", "actor_loss", "q_mean", "wall_time_s",
 ]
 EPISODE_FIELDS = ["interactions", "episode", "return", "length"]
 LOSS_FIELDS = ["interactions", "learner_steps", "critic_loss", "actor_loss", "q_mean"]
@@ -342,6 +342,7 @@ class Learner:
             "eval_length_mean": float(ev.lengths.mean()),
             "train_return_recent": float(np.mean(self.recent_returns)) if self.recent_returns else np.nan,
             **self.last_losses,
+            "wall_time_s": self.wall_time_s(),
         }
         self.evaluations.append(row)
         if self.metrics is not None:
@@ -358,6 +359,10 @@ class Learner:
             stop = bool(self.on_evaluation(self, row)) or stop
         self.stopped_early = self.stopped_early or stop
         return row
+
+    def wall_time_s(self) -> float:
+        """Wall seconds of this run so far, the time before a resume included (evaluations' too)."""
+        return self.wall_time_before + (time.perf_counter() - self._run_start if self._run_start is not None else 0.0)
 
     def run(self) -> LearnerResult:
         """Train until the budget is spent (or an evaluation stops the run); checkpoint; report."""
@@ -436,7 +441,7 @@ class Learner:
     def save_checkpoint(self, elapsed: float | None = None) -> None:
         """Written only at an episode boundary (or at the end), so the next obs is a fresh reset."""
         if elapsed is None:  # mid-run: the wall time of this session so far
-            elapsed = time.perf_counter() - self._run_start if self._run_start is not None else 0.0
+            elapsed = self.wall_time_s() - self.wall_time_before
         start = time.perf_counter()
         state = self.state_dict()
         state["wall_time_s"] = self.wall_time_before + elapsed
