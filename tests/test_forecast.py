@@ -327,10 +327,13 @@ def test_sources_without_splits_are_split_without_sharing_recordings(tmp_path):
             p, v = rng.uniform(-5, 5, 2), rng.normal(0, 1, 2)
             rows += [f"{t * 10} {agent} {p[0] + v[0] * 0.4 * t:.3f} {p[1] + v[1] * 0.4 * t:.3f}" for t in range(30)]
         (tmp_path / f"{name}.txt").write_text("\n".join(rows) + "\n")
-    splits = load_splits(DataConfig(text=str(tmp_path), frame_step=10, dt=0.4, n_past=8, n_future=12), seed=0)
+    cache = str(tmp_path / "cache")
+    splits = load_splits(DataConfig(text=str(tmp_path), frame_step=10, dt=0.4, n_past=8, n_future=12,
+                                    cache_dir=cache), seed=0)
     episodes = [set(np.unique(splits[s].episode).tolist()) for s in ("train", "val", "test")]
     assert all(len(e) == 1 for e in episodes) and len(set.union(*episodes)) == 3
-    one = load_splits(DataConfig(text=str(tmp_path / "a.txt"), frame_step=10, dt=0.4, n_past=8, n_future=12), 0)
+    one = load_splits(DataConfig(text=str(tmp_path / "a.txt"), frame_step=10, dt=0.4, n_past=8, n_future=12,
+                                 cache_dir=cache), 0)
     sizes = [len(one[s]) for s in ("train", "val", "test")]  # one recording: 70 / 15 / 15 in cutting order
     assert sum(sizes) == 6 * 10 and sizes == [42, 9, 9]
     with pytest.raises(UserError, match="give one data source"):

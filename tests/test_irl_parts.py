@@ -1,5 +1,7 @@
 """The parts the IRL phase is built from, each on tiny inputs with known answers."""
 
+import dataclasses
+
 import jax
 import numpy as np
 
@@ -51,6 +53,37 @@ def test_maxent_update_raises_expert_reward_over_samples_and_mixes_virtual_pairs
     r_random = reward.reward_fn(reward.params, buffer.obs[:50], buffer.actions[:50], None)
     assert float(np.mean(r_expert)) > float(np.mean(r_random))
     assert float(np.min(r_random)) >= 0.0  # softplus output
+
+
+def test_the_averaged_reward_is_the_polyak_average_of_r_phi_and_survives_a_checkpoint():
+    from acganirl.rl.buffer import ReplayBuffer
+
+    rng = np.random.default_rng(0)
+    expert = {"obs": rng.normal(1.0, 0.2, (200, 2)).astype(np.float32), "actions": np.full((200, 1), 0.5, np.float32)}
+    scaler = PairScaler.from_data(expert["obs"], np.array([-1.0]), np.array([1.0]))
+    config = MaxEntConfig(hidden=(16,), batch_size=32, steps_per_update=5, lr=3e-3, average=0.25)
+    reward = MaxEntReward(config, expert, scaler, seed=0)
+    buffer = ReplayBuffer(300, 2, 1)
+    for _ in range(300):
+        buffer.add(rng.normal(-1.0, 0.5, 2), rng.uniform(-1, 1, 1), 0.0, np.zeros(2), False, np.log(0.5))
+    leaves = lambda tree: [np.asarray(x) for x in jax.tree.leaves(tree)]  # noqa: E731
+    expected = leaves(reward.state.params)  # the average starts at r_phi's initial parameters
+    for _ in range(3):
+        reward.update(buffer)
+        expected = [0.75 * e + 0.25 * p for e, p in zip(expected, leaves(reward.state.params))]
+    for got, want in zip(leaves(reward.params), expected):
+        np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-7)
+    assert not np.allclose(leaves(reward.params)[0], leaves(reward.state.params)[0])  # it lags r_phi
+    saved = reward.state_dict()
+    again = MaxEntReward(config, expert, scaler, seed=1)
+    again.load_state_dict(saved)
+    for got, want in zip(leaves(again.params), leaves(reward.params)):
+        np.testing.assert_array_equal(got, want)
+    reward.restart_average()
+    for got, want in zip(leaves(reward.params), leaves(reward.state.params)):
+        np.testing.assert_array_equal(got, want)
+    plain = MaxEntReward(dataclasses.replace(config, average=0.0), expert, scaler, seed=0)
+    assert plain.params is plain.state.params
 
 
 def test_discriminator_objective_scores_demonstrations_under_the_current_policy():

@@ -7,6 +7,8 @@ raises :class:`~acganirl.errors.UserError`, printed as one line
 
 from __future__ import annotations
 
+import dataclasses
+
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -27,6 +29,9 @@ DATA_DIR_HELP = "folder with demos/ and experts/ (default: the data/ folder of t
 def demo(run_dir: Path = Path("runs/demo"), steps: int = 40_000, seed: int = 0) -> None:
     """A short AC-GAN-IRL run on InvertedPendulum-v5 from the shipped demonstrations: metrics 1 and 2, a learning curve.
 
+    The tuned preset with TD3 for both actor-critics and pi_k warm-started from the generator: with the
+    preset's DDPG and a fresh pi_k the run ended at 62.6 after a best of 1000.0 (BENCHMARKS.md, "make demo").
+
     Args:
         run_dir: where the run writes (replaced if it exists).
         steps: the run's interaction budget (15,000 of them for the AC generator, 2,000 for D_vir).
@@ -37,7 +42,9 @@ def demo(run_dir: Path = Path("runs/demo"), steps: int = 40_000, seed: int = 0) 
     from acganirl.run_files import LEARNING_CURVE
 
     config = preset_config("tuned", algo="ac-gan-irl", env_id="InvertedPendulum-v5", seed=seed, total_steps=steps,
-                           generator_steps=15_000, virtual_steps=2_000)
+                           generator_steps=15_000, virtual_steps=2_000, warm_start=True)
+    td3 = dataclasses.replace(config.generator.agent, td3=True)
+    config = config.replace(generator=config.generator.replace(agent=td3), policy=config.policy.replace(agent=td3))
     pipeline = Pipeline(config, run_dir, overwrite=True)
     summary = pipeline.train()
     print(format_summary(summary, pipeline.run_dir.path))

@@ -192,6 +192,9 @@ class MaxEntConfig:
     -sum log(high - low)) outweigh the Gaussian policy's by a factor that grows with the action dimension,
     so in high dimensions the reward is pushed down mostly where the policy no longer goes. The default is
     the setting the learning tests validate."""
+    average: float = 0.0
+    """Polyak rate of the reward the policy reads: after each update call, phi_bar <- (1 - average) * phi_bar +
+    average * phi, and pi_k's batches (and the exported reward) use phi_bar; 0 reads r_phi itself."""
 
 
 @dataclass(frozen=True)

@@ -89,6 +89,8 @@ class ExpertRecipe:
     eval_every: int = 1_000
     train_every: int = 1_000
     """Env steps per update call (``TrainConfig.train_every``); 2 is TD3's published one update per step."""
+    lr: float = 3e-4
+    """Actor and critic learning rate."""
 
 
 EXPERT_RECIPES: dict[str, ExpertRecipe] = {
@@ -100,12 +102,12 @@ EXPERT_RECIPES: dict[str, ExpertRecipe] = {
     # Its paper level therefore asks only for the mean within 10%, as the paper's setting does.
     "HalfCheetah-v5": ExpertRecipe((ExpertLevel("", 850.0, worst=None), ExpertLevel("strong", 4000.0, band=None)),
                                    1_000_000),
-    # One update call per 2 env steps (TD3's published schedule; the policy delay needs an even count): a
-    # Walker2d-v5 run at 1,000 env steps per call was at 290-560 from 20,000 to 166,000 interactions.
+    # One update call per 2 env steps (TD3's published schedule; the policy delay needs an even count) and
+    # learning rate 1e-3 (TD3's published rate); BENCHMARKS.md ("Walker2d-v5 and Ant-v5 experts") has the runs.
     "Walker2d-v5": ExpertRecipe((ExpertLevel("strong", 4000.0, band=None, steady=0.25),), 1_000_000,
-                                eval_every=5_000, train_every=2),
+                                eval_every=5_000, train_every=2, lr=1e-3),
     "Ant-v5": ExpertRecipe((ExpertLevel("strong", 4000.0, band=None, steady=0.25),), 1_000_000,
-                           eval_every=5_000, train_every=2),
+                           eval_every=5_000, train_every=2, lr=1e-3),
 }
 
 
@@ -153,7 +155,7 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
         recipe = dataclasses.replace(recipe, levels=tuple(lv for name, lv in known.items() if name in levels))
     config = TrainConfig(
         env_id=env_id, seed=seed, total_steps=max_steps or recipe.max_steps,
-        agent=AgentConfig(td3=recipe.td3), learning_starts=recipe.learning_starts,
+        agent=AgentConfig(td3=recipe.td3, actor_lr=recipe.lr, critic_lr=recipe.lr), learning_starts=recipe.learning_starts,
         eval_every=recipe.eval_every, train_every=recipe.train_every, eval_episodes=5, progress=progress, normalize_obs=False,
     )
     pending = list(recipe.levels)

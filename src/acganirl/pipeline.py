@@ -212,6 +212,7 @@ class Pipeline:
         learner.normalizer.load_state_dict(generator.normalizer.state_dict())
         for _ in range(-(-self.config.maxent.warmup_steps // self.config.maxent.steps_per_update)):
             self.reward.update(generator.buffer, generator.behaviour_log_prob)
+        self.reward.restart_average()
         learner.reward_params = self.reward.params
 
     def run_bc(self) -> None:

@@ -82,15 +82,19 @@ def paper(base: PipelineConfig) -> PipelineConfig:
 
 
 def few_demo(base: PipelineConfig) -> PipelineConfig:
-    """One demonstration of a strong expert (``acganirl bench --suite few-demo``): the tuned preset with TD3
-    in both learner phases, and AC-GAN-IRL's shares of a 300,000-interaction budget (30% generator, 5% D_vir).
+    """One demonstration of a strong expert (``acganirl bench --suite few-demo``): the tuned preset with TD3 in
+    both learner phases; the generator updates every 50 env steps (D 5 steps per call, the tuned ratio of one D
+    step per 10 policy steps); half of a 300,000-interaction budget to the generator, 5% to D_vir, and pi_k
+    warm-started from the generator.
 
     A starting point, not a result: BENCHMARKS.md ("One demonstration of a strong expert") has the runs
-    measured with it so far and what they do not yet reach.
+    measured with it and what they do not yet reach. The generator alone (TD3, updates every 50 steps, seed 0,
+    one Hopper-v5-strong episode) was at 1,750 after 90,000 interactions.
     """
     cfg = tuned(base)
-    return replace(cfg, generator=_td3(cfg.generator), policy=_td3(cfg.policy), generator_steps=90_000,
-                   virtual_steps=15_000)
+    generator = _td3(cfg.generator).replace(train_every=50)
+    return replace(cfg, generator=generator, policy=_td3(cfg.policy), generator_steps=150_000, virtual_steps=15_000,
+                   generator_reward=replace(cfg.generator_reward, steps_per_update=5), warm_start=True)
 
 
 PRESETS: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {"tuned": tuned, "paper": paper, "few-demo": few_demo}

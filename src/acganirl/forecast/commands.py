@@ -60,7 +60,7 @@ def train(config: Annotated[ForecastConfig, tyro.conf.arg(name="")], run_dir: Pa
 
 
 def evaluate(run_dirs: Positional[tuple[Path, ...]], out: Path = Path("runs/forecast-eval"), samples: int = 200,
-             seed: int = 0) -> None:
+             seed: int = 0, ks: tuple[int, ...] = (1, 5, 10, 20)) -> None:
     """Predict the test split with each run; write the results table (Markdown, CSV) and figure5.png.
 
     Args:
@@ -68,14 +68,16 @@ def evaluate(run_dirs: Positional[tuple[Path, ...]], out: Path = Path("runs/fore
         out: folder for results.md, results.csv, eval.json and figure5.png.
         samples: plans sampled per scene before clustering.
         seed: seeds the plan sampling.
+        ks: the numbers K of predicted trajectories whose best-of-K errors are reported (5 among them).
     """
-    from acganirl.forecast.evaluate import evaluate_runs
+    from acganirl.forecast.evaluate import FIGURE_K, evaluate_runs
 
-    rows = evaluate_runs(list(run_dirs), out, samples, seed)
+    rows = evaluate_runs(list(run_dirs), out, samples, seed, ks=ks)
     for row in rows:
         if row["method"] and row["subset"] == "all":
-            print(f"{row['method']:>24}: minADE_5 {row['minADE_5']:.2f}  minFDE_5 {row['minFDE_5']:.2f}  "
-                  f"minADE_1 {row['minADE_1']:.2f}  miss_5 {row['miss_rate_5']:.2f}")
+            errors = "  ".join(f"minADE/FDE_{k} {row[f'minADE_{k}']:.2f}/{row[f'minFDE_{k}']:.2f}"
+                               for k in sorted(set(ks)))
+            print(f"{row['method']:>24}: {errors}  miss_{FIGURE_K} {row[f'miss_rate_{FIGURE_K}']:.2f}")
     print(f"wrote {out}/results.md, results.csv and figure5.png")
 
 

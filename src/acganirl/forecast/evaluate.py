@@ -2,10 +2,12 @@
 
 All runs must share one test split (the same source and seed). Rows: constant velocity,
 CTRV, then each run (``model`` without virtual plans, ``model + virtual`` with them);
-columns: minADE_K, minFDE_K and miss rate (2 m) for K = 1, 5, 10, and the off-road rate
-of the K = 5 trajectories where the scenes have a raster; one table over all test scenes
-and one over the lane-change/turn subset (:func:`~.metrics.manoeuvres`). Prediction speed
-is timed with K = 5 alone, after compilation.
+columns: minADE_K, minFDE_K (best-of-K ADE / FDE) and miss rate (2 m) for each K of ``ks``
+(default :data:`KS`: 1, 5, 10 and the pedestrian papers' 20), and the off-road rate of the
+K = 5 trajectories where the scenes have a raster; one table over all test scenes and one
+over the subset of manoeuvres other than straight, named for the source's agents
+(:func:`~.metrics.label_manoeuvres`: lane change / turn for vehicles, turning / stopping
+for pedestrians). Prediction speed is timed with K = 5 alone, after compilation.
 """
 
 from __future__ import annotations
@@ -19,31 +21,48 @@ import numpy as np
 from acganirl.errors import UserError
 from acganirl.forecast.features import scene_inputs
 from acganirl.forecast.figure import plot_figure5
-from acganirl.forecast.metrics import (MANOEUVRES, constant_velocity_forecast, ctrv_forecast, forecast_metrics,
-                                       manoeuvres, offroad_rate)
+from acganirl.forecast.metrics import (constant_velocity_forecast, ctrv_forecast, forecast_metrics,
+                                       label_manoeuvres, offroad_rate, subset_name)
 from acganirl.forecast.predict import predict
 from acganirl.rundir import write_json
 from acganirl.tables import markdown_table
 
-KS = (1, 5, 10)
+KS = (1, 5, 10, 20)
+FIGURE_K = 5
+"""The K of the off-road rate, the figure and the timing; every ``ks`` includes it."""
 FIGURE_SCENES = 4
+
+
+def check_ks(ks, n_samples: int) -> tuple[int, ...]:
+    """``ks`` sorted, without repeats; a :class:`UserError` unless each is an integer in [1, n_samples] and
+    :data:`FIGURE_K` is among them."""
+    ks = tuple(ks)
+    for k in ks:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= n_samples:
+            raise UserError(f"every K must be an integer from 1 to the {n_samples} sampled plans, got {k!r}")
+    if FIGURE_K not in ks:
+        raise UserError(f"the Ks must include {FIGURE_K} (the off-road rate, the figure and the timing use it), "
+                        f"got {', '.join(map(str, ks)) or 'none'}")
+    return tuple(sorted(set(int(k) for k in ks)))
 
 
 def _metrics_row(predictions_by_k: dict, future, scenes, subset) -> dict:
     row = {}
-    for k in KS:
+    for k in predictions_by_k:
         row.update(forecast_metrics(predictions_by_k[k][subset], future[subset], k))
     if scenes.raster is not None:
-        row["offroad_rate_5"] = offroad_rate(predictions_by_k[5][subset], scenes.raster[subset], scenes.raster_extent)
+        row[f"offroad_rate_{FIGURE_K}"] = offroad_rate(predictions_by_k[FIGURE_K][subset], scenes.raster[subset],
+                                                       scenes.raster_extent)
     return row
 
 
-def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=print) -> list[dict]:
+def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=print, ks=KS) -> list[dict]:
     """Predict the test split with every run; write results.md, results.csv, figure5.png, eval.json to ``out``."""
     from acganirl.forecast.experiment import load_run
 
     if not run_dirs:
         raise UserError("forecast eval needs at least one run directory")
+    ks = check_ks(ks, n_samples)
     loaded = [(Path(d), *load_run(d)) for d in run_dirs]
     test = loaded[0][2]["test"]
     for run_dir, _, splits, *_ in loaded[1:]:
@@ -51,10 +70,10 @@ def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=
         if len(other) != len(test) or not np.allclose(other.future, test.future):
             raise UserError(f"{run_dir} was trained on another test split than {loaded[0][0]}: compare runs of one source")
     future = test.future.astype(np.float64)
-    kinds = manoeuvres(test.future, test.past)
-    subsets = {"all": np.ones(len(test), bool), "lane change / turn": kinds > 0}
-    methods = {"constant velocity": {k: constant_velocity_forecast(test.past, test.dt, test.n_future) for k in KS},
-               "CTRV": {k: ctrv_forecast(test.past, test.dt, test.n_future) for k in KS}}
+    names, kinds = label_manoeuvres(test)
+    subsets = {"all": np.ones(len(test), bool), subset_name(names): kinds > 0}
+    methods = {"constant velocity": {k: constant_velocity_forecast(test.past, test.dt, test.n_future) for k in ks},
+               "CTRV": {k: ctrv_forecast(test.past, test.dt, test.n_future) for k in ks}}
     speeds, figure = {}, None
     for run_dir, config, splits, grid, reward_params, decoder_params in loaded:
         name = "model + virtual" if config.virtual else "model"
@@ -62,26 +81,26 @@ def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=
             name = f"{name} ({run_dir.name})"
         inputs = scene_inputs(test, grid)
         predictions, goals, _, goal_maps = predict(test, inputs, config.reward, reward_params, config.decoder,
-                                                   decoder_params, grid, config.reward.horizon, n_samples, KS, seed)
+                                                   decoder_params, grid, config.reward.horizon, n_samples, ks, seed)
         methods[name] = predictions
         speeds[name] = _prediction_speed(test, inputs, config, reward_params, decoder_params, grid, n_samples)
-        log(f"{name}: {speeds[name]:.0f} test scenes/s with K = 5 ({n_samples} sampled plans each)")
+        log(f"{name}: {speeds[name]:.0f} test scenes/s with K = {FIGURE_K} ({n_samples} sampled plans each)")
         if figure is None:
-            figure = (grid, goal_maps, predictions[5], name)
+            figure = (grid, goal_maps, predictions[FIGURE_K], name)
     rows = []
-    for subset_name, subset in subsets.items():
+    for label, subset in subsets.items():
         if not subset.any():
-            log(f"no test scene in the subset {subset_name!r}: its table is left out")
+            log(f"no test scene in the subset {label!r}: its table is left out")
             continue
         for method, predictions in methods.items():
-            rows.append({"subset": subset_name, "method": method, "scenes": int(subset.sum()),
+            rows.append({"subset": label, "method": method, "scenes": int(subset.sum()),
                          **_metrics_row(predictions, future, test, subset)})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _write_tables(out, rows, test, kinds, speeds, loaded)
+    _write_tables(out, rows, test, names, kinds, speeds, loaded)
     grid, goal_maps, predictions5, name = figure
     index = figure_scenes(test, kinds)
-    titles = [f"{test.scenario_names[test.scenario[i]]}, {MANOEUVRES[kinds[i]].replace('_', ' ')}" for i in index]
+    titles = [f"{test.scenario_names[test.scenario[i]]}, {names[kinds[i]].replace('_', ' ')}" for i in index]
     plot_figure5(out / "figure5.png", test, index, grid, goal_maps, predictions5, titles)
     return rows
 
@@ -105,14 +124,14 @@ def _prediction_speed(test, inputs, config, reward_params, decoder_params, grid,
     count = min(len(test), 256)
     part = test.subset(np.arange(count))
     args = (part, inputs[:count], config.reward, reward_params, config.decoder, decoder_params, grid,
-            config.reward.horizon, n_samples, (5,))
+            config.reward.horizon, n_samples, (FIGURE_K,))
     predict(*args)  # compile
     start = time.perf_counter()
     predict(*args)
     return count / (time.perf_counter() - start)
 
 
-def _write_tables(out: Path, rows: list[dict], test, kinds, speeds: dict, loaded) -> None:
+def _write_tables(out: Path, rows: list[dict], test, names, kinds, speeds: dict, loaded) -> None:
     fields = list(dict.fromkeys(k for row in rows for k in row))
     with open(out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fields)
@@ -120,17 +139,18 @@ def _write_tables(out: Path, rows: list[dict], test, kinds, speeds: dict, loaded
         writer.writerows(rows)
     metric_fields = [f for f in fields if f not in ("subset", "method", "scenes")]
     lines = [f"# Forecasting results: {test.source}, test split ({len(test)} scenes, {test.dt:g} s steps, "
-             f"{test.n_past * test.dt:g} s past, {test.n_future * test.dt:g} s future)", ""]
+             f"{test.n_past + 1} positions observed ({test.n_past * test.dt:g} s past), {test.n_future} predicted "
+             f"({test.n_future * test.dt:g} s future))", ""]
     for subset in dict.fromkeys(r["subset"] for r in rows):
         chosen = [r for r in rows if r["subset"] == subset]
         lines += [f"## {subset} ({chosen[0]['scenes']} scenes)", "",
                   markdown_table([[r["method"], *(f"{r[m]:.3f}" for m in metric_fields if m in r)] for r in chosen],
                                  ["method", *metric_fields]), ""]
-    mix = [[name, *(int(((test.scenario == s) & (kinds == m)).sum()) for m in range(len(MANOEUVRES))),
+    mix = [[name, *(int(((test.scenario == s) & (kinds == m)).sum()) for m in range(len(names))),
             int((test.scenario == s).sum())] for s, name in enumerate(test.scenario_names)]
     lines += ["## manoeuvre mix of the test split", "",
-              markdown_table(mix, ["scenario", *MANOEUVRES, "scenes"]), "",
-              "## prediction speed (K = 5, after compilation)", "",
+              markdown_table(mix, ["scenario", *names, "scenes"]), "",
+              f"## prediction speed (K = {FIGURE_K}, after compilation)", "",
               markdown_table([[k, f"{v:.0f}"] for k, v in speeds.items()], ["method", "scenes/s"]), "",
               "Runs: " + ", ".join(str(run_dir) for run_dir, *_ in loaded), ""]
     (out / "results.md").write_text("\n".join(lines))

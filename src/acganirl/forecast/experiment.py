@@ -2,8 +2,10 @@
 
 Sources (:class:`DataConfig`): the embedded highway-env scene file (default;
 :mod:`.highway_scenes`), any scene file written by ``forecast make-data``, trajectory
-text files (:mod:`.text_tracks`) or nuScenes' tables (:mod:`.nuscenes_tables`). A source
-without splits is split by recording (:func:`~.scenes.split_by_episode`) with the run's
+text files (:mod:`.text_tracks`) or nuScenes' tables (:mod:`.nuscenes_tables`). Text files
+come with their own splits as ``--data.train/val/test`` paths or as a ``--data.text`` folder
+holding ``train/``, ``val/`` and ``test/``, and their cut scenes are cached
+(:mod:`.scene_cache`). A source without splits is split by recording (:func:`~.scenes.split_by_episode`) with the run's
 seed, or, with fewer than three recordings, in the order the scenes were cut (target by
 target, each in time order): the first 70% train, the next 15% validate, the last 15% test,
 so no target's windows sit in two splits except at the two cuts.
@@ -19,14 +21,16 @@ The run directory::
 
 ``eval`` (:func:`evaluate_runs`) predicts the test split with each run and writes, beside
 the constant-velocity and CTRV baselines, ``results.md`` / ``results.csv`` (overall and
-on the lane-change/turn subset) and ``figure5.png``.
+on the manoeuvre subset: lane change / turn for vehicles, turning / stopping for
+pedestrians) and ``figure5.png``.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Literal
 
 import jax
 import numpy as np
@@ -60,15 +64,27 @@ class DataConfig:
     scenes: str | None = None
     """A scene file (.npz) with train / val / test splits; default: the embedded highway-env set."""
     text: str | None = None
-    """Trajectory text file(s) or a folder of them: ``frame agent_id x y``."""
+    """Trajectory text file(s) or a folder of them: ``frame agent_id x y``; a folder of train/ val/ test/ folders."""
+    train: str | None = None
+    """text: the training split, a .txt file or a folder of them (with val and test, instead of text)."""
+    val: str | None = None
+    """text: the validation split, a .txt file or a folder of them."""
+    test: str | None = None
+    """text: the test split, a .txt file or a folder of them."""
+    protocol: Literal["custom", "pedestrian"] = "custom"
+    """text: ``pedestrian`` (ETH/UCY: 8 observed, the current included, 12 predicted, 0.4 s) sets dt and the counts."""
     frame_step: float = 1.0
     """text: frame numbers per time step."""
     dt: float = 0.4
     """text: seconds per time step."""
     n_past: int = 8
-    """text: past positions before the current one."""
+    """text: past positions before the current one (a scene observes n_past + 1 positions)."""
     n_future: int = 12
     """text: future positions."""
+    cache: bool = True
+    """text: keep the scenes cut from each file, by a hash of its content and the cut settings."""
+    cache_dir: str | None = None
+    """text: the scene cache's folder; default ``$XDG_CACHE_HOME/acganirl/forecast`` (``~/.cache/...``)."""
     nuscenes: str | None = None
     """nuScenes data root (the folder holding ``VERSION/``)."""
     version: str = "v1.0-mini"
@@ -95,13 +111,12 @@ class ForecastConfig:
 def load_splits(data: DataConfig, seed: int) -> dict[str, SceneSet]:
     """train / val / test scene sets of the configured source (module docstring)."""
     chosen = [name for name in ("scenes", "text", "nuscenes") if getattr(data, name)]
+    if any(getattr(data, s) for s in SPLITS):
+        chosen.append("train/val/test")
     if len(chosen) > 1:
         raise UserError(f"give one data source, not {' and '.join('--data.' + c for c in chosen)}")
-    if data.text:
-        from acganirl.forecast.text_tracks import load_text_track_files
-        scenes = load_text_track_files([data.text], frame_step=data.frame_step, dt=data.dt, n_past=data.n_past,
-                                       n_future=data.n_future)
-        return split_scenes(scenes, seed)
+    if chosen == ["text"] or chosen == ["train/val/test"]:
+        return load_text_splits(data, seed)
     if data.nuscenes:
         from acganirl.forecast.nuscenes_tables import load_nuscenes_tables
         return split_scenes(load_nuscenes_tables(data.nuscenes, data.version), seed)
@@ -110,6 +125,55 @@ def load_splits(data: DataConfig, seed: int) -> dict[str, SceneSet]:
     missing = [s for s in SPLITS if s not in splits]
     if missing:
         raise UserError(f"scene file {path} lacks the {', '.join(missing)} split(s)")
+    return splits
+
+
+def text_window(data: DataConfig) -> dict:
+    """dt, n_past, n_future and stride of the text source: the protocol's, or the fields as given. A protocol
+    with a field set to neither its default nor the protocol's value is a :class:`UserError`."""
+    if data.protocol == "custom":
+        return {"dt": data.dt, "n_past": data.n_past, "n_future": data.n_future, "stride": 1}
+    from acganirl.forecast.text_tracks import PROTOCOLS
+    if data.protocol not in PROTOCOLS:
+        raise UserError(f"unknown protocol {data.protocol!r}: use custom or {', '.join(PROTOCOLS)}")
+    protocol = PROTOCOLS[data.protocol]
+    fixed = {"dt": protocol.dt, "n_past": protocol.n_past, "n_future": protocol.predicted}
+    defaults = {f.name: f.default for f in fields(DataConfig)}
+    for name, value in fixed.items():
+        given = getattr(data, name)
+        if given not in (value, defaults[name]):
+            flag = "--data." + name.replace("_", "-")
+            raise UserError(f"--data.protocol {data.protocol} sets {flag} {value:g}: drop {flag} {given:g}")
+    return {**fixed, "stride": protocol.stride}
+
+
+def text_split_paths(data: DataConfig) -> dict[str, str] | None:
+    """The text source's own train / val / test paths (``--data.train/val/test`` or a ``--data.text`` folder of
+    split folders), or None for one path to split by recording."""
+    from acganirl.forecast.text_tracks import split_paths
+    given = {s: getattr(data, s) for s in SPLITS if getattr(data, s)}
+    if given and len(given) < len(SPLITS):
+        missing = [s for s in SPLITS if s not in given]
+        raise UserError(f"--data.{' and --data.'.join(given)} needs --data.{' and --data.'.join(missing)} too: "
+                        f"give all of --data.train, --data.val and --data.test")
+    return given or (split_paths(data.text) if data.text else None)
+
+
+def load_text_splits(data: DataConfig, seed: int) -> dict[str, SceneSet]:
+    """The text source's splits: its own (:func:`text_split_paths`), else one path split by recording."""
+    from acganirl.forecast.scene_cache import default_cache_dir
+    from acganirl.forecast.text_tracks import load_text_track_files
+    cache_dir = (Path(data.cache_dir) if data.cache_dir else default_cache_dir()) if data.cache else None
+    options = {"frame_step": data.frame_step, "cache_dir": cache_dir, **text_window(data)}
+    paths = text_split_paths(data)
+    if paths is None:
+        return split_scenes(load_text_track_files([data.text], **options), seed)
+    splits = {}
+    for split, path in paths.items():
+        try:
+            splits[split] = load_text_track_files([path], **options)
+        except UserError as err:
+            raise UserError(f"{split} split: {err}") from None
     return splits
 
 

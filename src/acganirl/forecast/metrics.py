@@ -1,9 +1,9 @@
-"""Forecasting metrics, the physics baselines, and the lane-change / turn subset.
+"""Forecasting metrics, the physics baselines, and the manoeuvre subsets (lane change / turn; turning / stopping).
 
 For predictions [N, K, F, 2] against the true futures [N, F, 2] (metres):
 
-* ``minADE_K``: per scene, the smallest over the K trajectories of the mean pointwise
-  distance; averaged over scenes;
+* ``minADE_K`` (best-of-K ADE): per scene, the smallest over the K trajectories of the
+  mean pointwise distance; averaged over scenes;
 * ``minFDE_K``: the same for the distance at the last step;
 * ``miss_rate_K`` (at 2 m): the share of scenes in which every one of the K
   trajectories strays more than 2 m from the truth at some step (nuScenes' definition:
@@ -16,10 +16,15 @@ constant velocity (the last displacement, repeated) and constant turn rate and v
 (CTRV: the last speed and the last change of direction per step, held). One trajectory
 each, so their min-over-K metrics equal their K = 1 metrics.
 
-Manoeuvres (:func:`manoeuvres`), from the true future in the target frame: a **turn**
-when the direction of the last future step differs from the current heading by more
-than 30 degrees; otherwise a **lane change** when the final lateral offset exceeds 2 m
-(half a lane); otherwise **straight**.
+Manoeuvres, from the true future in the target frame, named for the source's agents
+(:func:`label_manoeuvres`). Vehicles (:func:`manoeuvres`; highway-env, nuScenes): a
+**turn** when the direction of the last future step differs from the current heading (the
+last past step) by more than 30 degrees; otherwise a **lane change** when the final lateral
+offset exceeds 2 m (half a lane); otherwise **straight**. Pedestrians
+(:func:`walking_manoeuvres`; text files): **turning** when the direction changes by more
+than 30 degrees between the last past step and the last future step, both at walking
+speed (at least 0.25 m/s); otherwise **stopping** when the last future step's speed is
+below half the current (walking) speed; otherwise **straight** (standing still included).
 """
 
 from __future__ import annotations
@@ -30,6 +35,11 @@ MISS_THRESHOLD = 2.0
 TURN_DEGREES = 30.0
 LANE_CHANGE_METRES = 2.0
 MANOEUVRES = ("straight", "lane_change", "turn")
+WALKING_MANOEUVRES = ("straight", "turning", "stopping")
+WALKING_SPEED = 0.25
+"""m/s: a pedestrian slower than this stands; its direction of travel is noise."""
+STOPPING_FRACTION = 0.5
+PEDESTRIAN_SOURCES = ("text",)
 
 
 def displacement_errors(predictions, future) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -79,13 +89,46 @@ def ctrv_forecast(past, dt: float, n_future: int) -> np.ndarray:
     return np.cumsum(steps, axis=1)[:, None]
 
 
-def manoeuvres(future, past) -> np.ndarray:
-    """[N] index into :data:`MANOEUVRES` of each scene's true future (module docstring)."""
+def _first_and_last_steps(future, past) -> tuple[np.ndarray, np.ndarray]:
+    """The current step (last past displacement) and the last future step, [N, 2] each."""
     future, past = np.asarray(future, np.float64), np.asarray(past, np.float64)
     last = future[:, -1] - future[:, -2] if future.shape[1] >= 2 else future[:, -1]
-    now = past[:, -1] - past[:, -2]
-    angle = np.degrees(np.abs(np.arctan2(now[:, 0] * last[:, 1] - now[:, 1] * last[:, 0], (now * last).sum(-1))))
+    return past[:, -1] - past[:, -2], last
+
+
+def _turn_degrees(now, last) -> np.ndarray:
+    """[N] the absolute angle between two displacements [N, 2], degrees."""
+    return np.degrees(np.abs(np.arctan2(now[:, 0] * last[:, 1] - now[:, 1] * last[:, 0], (now * last).sum(-1))))
+
+
+def manoeuvres(future, past) -> np.ndarray:
+    """[N] index into :data:`MANOEUVRES` of each scene's true future (module docstring: vehicles)."""
+    now, last = _first_and_last_steps(future, past)
     moving = (np.hypot(*last.T) > 0.1) & (np.hypot(*now.T) > 0.1)
-    turn = moving & (angle > TURN_DEGREES)
-    lane_change = ~turn & (np.abs(future[:, -1, 1]) > LANE_CHANGE_METRES)
+    turn = moving & (_turn_degrees(now, last) > TURN_DEGREES)
+    lane_change = ~turn & (np.abs(np.asarray(future)[:, -1, 1]) > LANE_CHANGE_METRES)
     return np.where(turn, 2, np.where(lane_change, 1, 0)).astype(np.int32)
+
+
+def walking_manoeuvres(future, past, dt: float) -> np.ndarray:
+    """[N] index into :data:`WALKING_MANOEUVRES` of each scene's true future, steps ``dt`` s apart (module
+    docstring: pedestrians)."""
+    now, last = _first_and_last_steps(future, past)
+    speed_now, speed_last = np.hypot(*now.T) / dt, np.hypot(*last.T) / dt
+    walking_now = speed_now >= WALKING_SPEED
+    turning = walking_now & (speed_last >= WALKING_SPEED) & (_turn_degrees(now, last) > TURN_DEGREES)
+    stopping = ~turning & walking_now & (speed_last < STOPPING_FRACTION * speed_now)
+    return np.where(turning, 1, np.where(stopping, 2, 0)).astype(np.int32)
+
+
+def label_manoeuvres(scenes) -> tuple[tuple[str, ...], np.ndarray]:
+    """(the manoeuvre names that fit the scenes' agents, [N] each scene's index into them): pedestrians for the
+    sources in :data:`PEDESTRIAN_SOURCES`, vehicles otherwise."""
+    if scenes.source in PEDESTRIAN_SOURCES:
+        return WALKING_MANOEUVRES, walking_manoeuvres(scenes.future, scenes.past, scenes.dt)
+    return MANOEUVRES, manoeuvres(scenes.future, scenes.past)
+
+
+def subset_name(names: tuple[str, ...]) -> str:
+    """The name of the subset of every manoeuvre but the first (straight): ``lane change / turn``."""
+    return " / ".join(name.replace("_", " ") for name in names[1:])

@@ -14,7 +14,18 @@ whole. An agent missing from a frame has a gap there, and no scene spans a gap.
 is a target; its neighbours are the other agents), with ``source="text"`` and no
 raster. Several files (:func:`load_text_track_files`) are one episode each, in the
 order given (a directory's ``*.txt`` files by name); a file's scenario name is its
-stem, and files with the same stem share one scenario index.
+stem, and files with the same stem share one scenario index. With ``cache_dir``, each
+file's scenes are kept there by a hash of its content and the cut settings
+(:mod:`.scene_cache`) and cut once.
+
+**Protocols** (:data:`PROTOCOLS`) are the benchmarks' standard windows by name. A scene
+observes ``n_past + 1`` positions (the current one included) and predicts ``n_future``;
+``pedestrian`` (ETH/UCY as in Social LSTM, Social GAN, Trajectron++) observes 8 (3.2 s in
+the papers' count, 2.8 s from first to current) and predicts 12 (4.8 s) at 0.4 s a step:
+one window per agent and start step, at every 20 consecutive steps the agent was seen at.
+
+**Splits** (:func:`split_paths`): published leave-one-scene-out splits come as a folder
+holding ``train/``, ``val/`` and ``test/`` folders of ``.txt`` files.
 
 Anything malformed is a :class:`~acganirl.errors.UserError` naming the file, the
 line and what is wrong; so is a file that yields no scene at all, whose message
@@ -25,14 +36,33 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from acganirl.errors import UserError
-from acganirl.forecast.scenes import SceneSet, concatenate, scenes_from_tracks
+from acganirl.forecast.scenes import SPLITS, SceneSet, concatenate, scenes_from_tracks
 
 COLUMNS = ("frame", "agent_id", "x", "y")
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """A standard scene window: ``observed`` positions (the current one included), then ``predicted``, ``dt``
+    seconds apart, a window starting at every ``stride``-th step."""
+
+    observed: int
+    predicted: int
+    dt: float
+    stride: int = 1
+
+    @property
+    def n_past(self) -> int:
+        return self.observed - 1
+
+
+PROTOCOLS = {"pedestrian": Protocol(observed=8, predicted=12, dt=0.4, stride=1)}
 
 
 def check_window(n_past: int, n_future: int, stride: int, max_others: int) -> int:
@@ -111,41 +141,80 @@ def read_text_tracks(path, frame_step: float) -> dict:
 
 
 def load_text_tracks(path, frame_step: float, dt: float, n_past: int, n_future: int, stride: int = 1,
-                     max_others: int = 8, scenario_name: str | None = None, episode: int = 0) -> SceneSet:
+                     max_others: int = 8, scenario_name: str | None = None, episode: int = 0,
+                     cache_dir=None) -> SceneSet:
     """The scenes of one trajectory file (module docstring); scenario name ``scenario_name`` or the file's stem."""
     path = Path(path)
     name = path.stem if scenario_name is None else scenario_name
-    scenes, tracks = _file_scenes(path, frame_step, dt, n_past, n_future, stride, max_others, (name,), 0, episode)
+    settings = _cut_settings(frame_step, dt, n_past, n_future, stride, max_others)
+    scenes = _file_scenes(path, settings, (name,), 0, episode, cache_dir)
     if not len(scenes):
-        raise UserError(_no_scene_message(path, n_past, n_future, [(path, tracks)]))
+        raise UserError(_no_scene_message(path, [path], settings))
     return scenes
 
 
 def load_text_track_files(paths, frame_step: float, dt: float, n_past: int, n_future: int, stride: int = 1,
-                          max_others: int = 8) -> SceneSet:
+                          max_others: int = 8, cache_dir=None) -> SceneSet:
     """The scenes of several trajectory files: ``paths`` is a file, a directory (its ``*.txt``) or a list of them."""
     files = _expand(paths)
+    settings = _cut_settings(frame_step, dt, n_past, n_future, stride, max_others)
     names = tuple(dict.fromkeys(f.stem for f in files))
-    sets, read = [], []
-    for episode, path in enumerate(files):
-        scenes, tracks = _file_scenes(path, frame_step, dt, n_past, n_future, stride, max_others, names,
-                                      names.index(path.stem), episode)
-        sets.append(scenes)
-        read.append((path, tracks))
-    scenes = concatenate(sets)
+    scenes = concatenate([_file_scenes(path, settings, names, names.index(path.stem), episode, cache_dir)
+                          for episode, path in enumerate(files)])
     if not len(scenes):
-        raise UserError(_no_scene_message(f"{len(files)} trajectory files", n_past, n_future, read))
+        raise UserError(_no_scene_message(f"{len(files)} trajectory files", files, settings))
     return scenes
 
 
-def _file_scenes(path, frame_step, dt, n_past, n_future, stride, max_others, names, scenario, episode):
+def _cut_settings(frame_step, dt, n_past, n_future, stride, max_others) -> dict:
+    """The checked settings that decide a file's cut, as plain numbers (the cache key's settings)."""
     check_window(n_past, n_future, stride, max_others)
     if not (isinstance(dt, (int, float, np.number)) and math.isfinite(dt) and dt > 0):
         raise UserError(f"dt must be a positive number of seconds, got {dt!r}")
-    tracks = read_text_tracks(path, frame_step)
-    scenes = scenes_from_tracks(tracks, dt, n_past, n_future, stride=stride, max_others=max_others,
-                                scenario=scenario, episode=episode, scenario_names=names, source="text")
-    return scenes, tracks
+    if not (isinstance(frame_step, (int, float, np.number)) and math.isfinite(frame_step) and frame_step > 0):
+        raise UserError(f"frame_step must be a positive number of frames per step, got {frame_step!r}")
+    return {"frame_step": float(frame_step), "dt": float(dt), "n_past": int(n_past), "n_future": int(n_future),
+            "stride": int(stride), "max_others": int(max_others)}
+
+
+def _cut_file(path: Path, settings: dict) -> SceneSet:
+    """One file's scenes, scenario and episode 0."""
+    tracks = read_text_tracks(path, settings["frame_step"])
+    return scenes_from_tracks(tracks, settings["dt"], settings["n_past"], settings["n_future"],
+                              stride=settings["stride"], max_others=settings["max_others"], source="text")
+
+
+def _file_scenes(path: Path, settings: dict, names, scenario: int, episode: int, cache_dir) -> SceneSet:
+    """One file's scenes, through the cache when ``cache_dir`` is given, with their scenario and episode set."""
+    if cache_dir is None:
+        scenes = _cut_file(path, settings)
+    else:
+        from acganirl.forecast.scene_cache import cached_cut
+        if not path.is_file():
+            raise UserError(f"trajectory file {path} does not exist")
+        scenes, _ = cached_cut(cache_dir, path.read_bytes(), settings, lambda: _cut_file(path, settings))
+    n = len(scenes)
+    return replace(scenes, scenario=np.full(n, scenario, np.int32), episode=np.full(n, episode, np.int32),
+                   scenario_names=tuple(names))
+
+
+def split_paths(root) -> dict[str, Path] | None:
+    """``root``'s ``train``, ``val`` and ``test`` folders when it is a folder holding all three and no ``.txt``
+    file of its own; None when it holds none of them; a :class:`UserError` for a partial or mixed layout."""
+    root = Path(root)
+    if not root.is_dir():
+        return None
+    present = [s for s in SPLITS if (root / s).is_dir()]
+    if not present:
+        return None
+    missing = [s for s in SPLITS if s not in present]
+    if missing:
+        raise UserError(f"trajectory folder {root} has {', '.join(p + '/' for p in present)} but no "
+                        f"{', '.join(m + '/' for m in missing)}: a split layout needs train/, val/ and test/")
+    if any(f.is_file() for f in root.glob("*.txt")):
+        raise UserError(f"trajectory folder {root} holds both .txt files and train/ val/ test/ folders: pass "
+                        f"--data.train, --data.val and --data.test, or move the files")
+    return {s: root / s for s in SPLITS}
 
 
 def _expand(paths) -> list[Path]:
@@ -156,19 +225,20 @@ def _expand(paths) -> list[Path]:
         if p.is_dir():
             found = sorted(f for f in p.glob("*.txt") if f.is_file())
             if not found:
-                raise UserError(f"trajectory directory {p} holds no .txt files")
+                raise UserError(f"trajectory directory {p} holds no .txt files (nor train/, val/ and test/ folders)")
             files.extend(found)
         elif p.is_file():
             files.append(p)
         else:
-            raise UserError(f"trajectory file {p} does not exist")
+            raise UserError(f"trajectory file or folder {p} does not exist")
     if not files:
         raise UserError("no trajectory files given")
     return files
 
 
-def _no_scene_message(where, n_past: int, n_future: int, read: list) -> str:
-    window = n_past + 1 + n_future
+def _no_scene_message(where, files: list, settings: dict) -> str:
+    window = settings["n_past"] + 1 + settings["n_future"]
+    read = [(path, read_text_tracks(path, settings["frame_step"])) for path in files]
     longest, agent, path = max(((longest_run(steps), agent, path) for path, tracks in read
                                 for agent, (steps, _) in tracks.items()), key=lambda t: t[0])
     return (f"{where}: no scene long enough: a scene needs an agent at {window} consecutive steps "

@@ -131,12 +131,20 @@ class MaxEntReward:
         init_key, key = jax.random.split(jax.random.key(seed))
         params = self.net.init(init_key, jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim)))
         self.state = RewardState(params, self.tx.init(params), key)
+        self.average_params = jax.tree.map(jnp.copy, params) if config.average > 0 else None
         self.rng = np.random.default_rng([seed, 2])
         self._update = jax.jit(self._scan_update)
+        self._polyak = jax.jit(lambda online, average: optax.incremental_update(online, average, config.average))
 
     @property
     def params(self):
-        return self.state.params
+        """The reward the policy reads: r_phi, or its Polyak average (``MaxEntConfig.average``)."""
+        return self.state.params if self.average_params is None else self.average_params
+
+    def restart_average(self) -> None:
+        """phi_bar <- phi (after a warm-up, so that the average starts from the trained reward)."""
+        if self.average_params is not None:
+            self.average_params = jax.tree.map(jnp.copy, self.state.params)
 
     def reward_fn(self, params, obs, action, next_obs):
         return self.net.apply(params, self.scaler.obs(obs), self.scaler.actions(action))
@@ -178,10 +186,17 @@ class MaxEntReward:
                                else np.zeros(expert["actions"].shape[:-1], np.float32))
         expert = {k: expert[k] for k in ("obs", "actions", "log_probs")}
         self.state, metrics = self._update(self.state, expert, samples)
+        if self.average_params is not None:
+            self.average_params = self._polyak(self.state.params, self.average_params)
         return {k: float(v) for k, v in jax.device_get(metrics).items()}
 
     def state_dict(self) -> dict:
-        return trainer_state_dict(self.state, self.rng)
+        state = trainer_state_dict(self.state, self.rng)
+        if self.average_params is not None:
+            state["average_params"] = jax.device_get(self.average_params)
+        return state
 
     def load_state_dict(self, state: dict) -> None:
         self.state = load_trainer_state(self.state, state, self.rng)
+        if self.average_params is not None:
+            self.average_params = jax.tree.map(jnp.asarray, state["average_params"])
