@@ -3,7 +3,7 @@ import pytest
 
 from acganirl.rl.buffer import ReplayBuffer
 from acganirl.rl.noise import OrnsteinUhlenbeckNoise, make_noise
-from acganirl.rl.normalizer import RunningNormalizer
+from acganirl.rl.normalizer import RunningNormalizer, normalize
 
 
 def test_ring_buffer_wraps_around_and_overwrites_oldest():
@@ -72,7 +72,8 @@ def test_running_normalizer_matches_numpy_moments():
     np.testing.assert_allclose(std, data.std(0), rtol=1e-4)
     off = RunningNormalizer(2, enabled=False)
     off.update(data)
-    assert off.stats()[0].tolist() == [0, 0] and off.stats()[1].tolist() == [1, 1]
+    assert off.stats() is None
+    assert normalize(np.array([25.0, -30.0]), off.stats()).tolist() == [25.0, -30.0]  # raw, not clipped at +-10
 
 
 def test_recent_sampling_draws_only_the_newest_transitions_across_the_ring_wrap():

@@ -257,7 +257,7 @@ class Pipeline:
     def save_policy(self, learner: Learner) -> None:
         """pi_k's final deterministic actor as ``policy.msgpack`` (``acganirl evaluate`` reads it): the policy a
         user gets, the last one trained, chosen without the true reward."""
-        stats = learner.normalizer.stats() if learner.config.normalize_obs else None
+        stats = learner.normalizer.stats()
         save_expert(self.run_dir.path / POLICY, learner.state.actor_params, learner.agent.low, learner.agent.high,
                     stats, self.config.env_id, learner.config.agent.hidden)
 

@@ -232,7 +232,7 @@ class Learner:
         """The current deterministic actor mu_theta as a numpy function obs -> action."""
         if self._host_actor is None:
             params = jax.device_get(self.state.actor_params)
-            stats = self.normalizer.stats() if self.config.normalize_obs else None
+            stats = self.normalizer.stats()
             self._host_actor = HostActor(params, self.agent.low, self.agent.high, stats)
         return self._host_actor
 

@@ -8,8 +8,8 @@ import numpy as np
 class RunningNormalizer:
     """Welford/Chan running moments; ``stats()`` gives (mean, std) float32 arrays.
 
-    When disabled, ``stats()`` is (0, 1) and observations pass unchanged, so the
-    jitted functions have one signature either way.
+    When disabled, ``stats()`` is None and :func:`normalize` passes observations unchanged (not
+    clipped either: acting and training see the same raw observations).
     """
 
     def __init__(self, dim: int, enabled: bool, eps: float = 1e-8):
@@ -31,8 +31,10 @@ class RunningNormalizer:
         self.m2 = self.m2 + batch_m2 + delta**2 * self.count * n / total
         self.count = total
 
-    def stats(self) -> tuple[np.ndarray, np.ndarray]:
-        if not self.enabled or self.count < 2:
+    def stats(self) -> tuple[np.ndarray, np.ndarray] | None:
+        if not self.enabled:
+            return None
+        if self.count < 2:
             return np.zeros_like(self.mean, np.float32), np.ones_like(self.mean, np.float32)
         std = np.sqrt(self.m2 / self.count + self.eps)
         return self.mean.astype(np.float32), std.astype(np.float32)
@@ -46,6 +48,8 @@ class RunningNormalizer:
 
 
 def normalize(obs, stats):
-    """(obs - mean) / std, clipped to [-10, 10]; works on numpy and jax arrays."""
+    """(obs - mean) / std, clipped to [-10, 10]; ``stats`` None: ``obs`` unchanged. Numpy or jax arrays."""
+    if stats is None:
+        return obs
     mean, std = stats
     return ((obs - mean) / std).clip(-10.0, 10.0)
