@@ -1,5 +1,7 @@
-"""The few-demo protocol without training: its demonstrations, its normalisation, its suite."""
+"""The few-demo protocol: its demonstrations, its normalisation and its suite without training, and its preset
+end to end on a tiny budget."""
 
+import csv
 import json
 
 import numpy as np
@@ -7,6 +9,7 @@ import pytest
 
 from acganirl.bench.runspec import expand
 from acganirl.bench.suites import FEW_DEMO, FEW_DEMO_ENVS, SUITES, Setting, suite_from_dict, suite_to_dict
+from acganirl.config import MaxEntConfig
 from acganirl.demos import from_episodes
 from acganirl.errors import UserError
 from acganirl.experts import ExpertLevel
@@ -108,3 +111,25 @@ def test_setting_envs_and_normalised_survive_a_suite_file():
     assert Setting("s", envs=("A-v0",)).applies_to("bc", "A-v0") and not Setting("s", envs=("A-v0",)).applies_to("bc", "B-v0")
     with pytest.raises(UserError, match="normalised must be true or false"):
         suite_from_dict({**data, "normalised": "yes"})
+
+
+def test_the_few_demo_preset_runs_end_to_end_on_one_subsampled_episode(tmp_path):
+    from acganirl.pipeline import run_pipeline
+    from acganirl.presets import preset_config
+
+    small = {"learning_starts": 200, "eval_every": 400, "eval_episodes": 1, "progress": False}
+    config = preset_config("few-demo", algo="ac-gan-irl", env_id="InvertedPendulum-v5", demo_set="InvertedPendulum-v5",
+                           n_demos=1, demo_subsample=20, expert_level="set", maxent=MaxEntConfig(average=0.1))
+    config = config.replace(total_steps=2_400, generator_steps=1_000, virtual_steps=200,
+                            generator=config.generator.replace(**small), policy=config.policy.replace(**small))
+    assert config.generator.agent.td3 and config.policy.agent.td3 and config.warm_start
+    summary = run_pipeline(config, tmp_path / "run")
+    assert summary["interactions"]["total"] == 2_400
+    assert summary["expert_return"] == pytest.approx(1000.0)  # the set's level, not the subsampled episode's
+    split = json.loads((tmp_path / "run" / "split.json").read_text())
+    assert split["demo_subsample"] == 20 and len(split["subsample_offsets"]) == 1
+    assert (tmp_path / "run" / "policy.msgpack").is_file()
+    with open(tmp_path / "run" / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    walls = [float(r["wall_time_s"]) for r in rows]
+    assert walls == sorted(walls) and walls[0] > 0  # the run's wall clock, across both phases
