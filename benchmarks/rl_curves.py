@@ -64,7 +64,7 @@ def main():
         ax.plot(x, y, lw=1.2, label=label)
     ax.set_xlabel("environment interactions")
     ax.set_ylabel("evaluation return (deterministic)")
-    ax.set_title(args.title or f"TD3 on the true reward: {args.published_env} published and this project's runs")
+    ax.set_title(args.title or f"TD3 on the true reward beside published TD3 ({args.published_env})", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -2,6 +2,7 @@
 end to end on a tiny budget."""
 
 import csv
+import dataclasses
 import json
 
 import numpy as np
@@ -117,14 +118,18 @@ def test_the_few_demo_preset_runs_end_to_end_on_one_subsampled_episode(tmp_path)
     from acganirl.pipeline import run_pipeline
     from acganirl.presets import preset_config
 
-    small = {"learning_starts": 200, "eval_every": 400, "eval_episodes": 1, "progress": False}
     config = preset_config("few-demo", algo="ac-gan-irl", env_id="InvertedPendulum-v5", demo_set="InvertedPendulum-v5",
-                           n_demos=1, demo_subsample=20, expert_level="set", maxent=MaxEntConfig(average=0.1))
-    config = config.replace(total_steps=2_400, generator_steps=1_000, virtual_steps=200,
-                            generator=config.generator.replace(**small), policy=config.policy.replace(**small))
+                           n_demos=1, demo_subsample=20, expert_level="set",
+                           maxent=MaxEntConfig(hidden=(64, 64), batch_size=64, average=0.1, warmup_steps=100))
     assert config.generator.agent.td3 and config.policy.agent.td3 and config.warm_start
+    agent = dataclasses.replace(config.generator.agent, hidden=(64, 64), batch_size=64)  # the preset's schedule, small nets
+    small = {"agent": agent, "learning_starts": 200, "eval_every": 400, "eval_episodes": 1, "progress": False}
+    disc = dataclasses.replace(config.generator_reward.discriminator, hidden=(64, 64), batch_size=64)
+    config = config.replace(total_steps=1_600, generator_steps=600, virtual_steps=100,
+                            generator=config.generator.replace(**small), policy=config.policy.replace(**small),
+                            generator_reward=dataclasses.replace(config.generator_reward, discriminator=disc))
     summary = run_pipeline(config, tmp_path / "run")
-    assert summary["interactions"]["total"] == 2_400
+    assert summary["interactions"]["total"] == 1_600
     assert summary["expert_return"] == pytest.approx(1000.0)  # the set's level, not the subsampled episode's
     split = json.loads((tmp_path / "run" / "split.json").read_text())
     assert split["demo_subsample"] == 20 and len(split["subsample_offsets"]) == 1
