@@ -120,9 +120,11 @@ def header(suite: Suite, outcomes: list[Outcome], notes) -> str:
     status = {s: sum(o.status == s for o in outcomes) for s in ("finished", "failed", "not run")}
     budgets = []
     for env_id in suite.envs:
+        specs = [o.spec for o in outcomes if o.spec.env_id == env_id]
+        if not specs:  # every setting leaves this env out
+            continue
         done = [o.summary for o in outcomes if o.spec.env_id == env_id and o.summary is not None]
-        first = next((o.spec.config for o in outcomes if o.spec.env_id == env_id and o.spec.algo in GENERATOR_ALGOS),
-                     next(o.spec.config for o in outcomes if o.spec.env_id == env_id))
+        first = next((s.config for s in specs if s.algo in GENERATOR_ALGOS), specs[0].config)
         expert = f"{done[0].expert_return:.1f}" if done else "-"
         budgets.append([env_id, f"{first.total_steps:,}", f"{first.generator_steps:,}", f"{first.virtual_steps:,}",
                         expert])
