@@ -29,8 +29,9 @@ DATA_DIR_HELP = "folder with demos/ and experts/ (default: the data/ folder of t
 def demo(run_dir: Path = Path("runs/demo"), steps: int = 40_000, seed: int = 0) -> None:
     """A short AC-GAN-IRL run on InvertedPendulum-v5 from the shipped demonstrations: metrics 1 and 2, a learning curve.
 
-    The tuned preset with TD3 for both actor-critics and pi_k warm-started from the generator: with the
-    preset's DDPG and a fresh pi_k the run ended at 62.6 after a best of 1000.0 (BENCHMARKS.md, "make demo").
+    The tuned preset with TD3 for both actor-critics, pi_k warm-started from the generator and reading r_phi's
+    Polyak average (rate 0.1): with the preset's DDPG and a fresh pi_k the run ended at 62.6 after a best of
+    1000.0 (BENCHMARKS.md, "make demo").
 
     Args:
         run_dir: where the run writes (replaced if it exists).
@@ -43,6 +44,7 @@ def demo(run_dir: Path = Path("runs/demo"), steps: int = 40_000, seed: int = 0) 
 
     config = preset_config("tuned", algo="ac-gan-irl", env_id="InvertedPendulum-v5", seed=seed, total_steps=steps,
                            generator_steps=15_000, virtual_steps=2_000, warm_start=True)
+    config = config.replace(maxent=dataclasses.replace(config.maxent, average=0.1))
     td3 = dataclasses.replace(config.generator.agent, td3=True)
     config = config.replace(generator=config.generator.replace(agent=td3), policy=config.policy.replace(agent=td3))
     pipeline = Pipeline(config, run_dir, overwrite=True)

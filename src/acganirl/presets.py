@@ -84,8 +84,10 @@ def paper(base: PipelineConfig) -> PipelineConfig:
 def few_demo(base: PipelineConfig) -> PipelineConfig:
     """One demonstration of a strong expert (``acganirl bench --suite few-demo``): the tuned preset with TD3 in
     both learner phases; the generator updates every 50 env steps (D 5 steps per call, the tuned ratio of one D
-    step per 10 policy steps); half of a 300,000-interaction budget to the generator, 5% to D_vir, and pi_k
-    warm-started from the generator.
+    step per 10 policy steps); half of a 300,000-interaction budget to the generator, 5% to D_vir, pi_k
+    warm-started from the generator, and pi_k reading r_phi's Polyak average (rate 0.1 per update call: on
+    ``make demo``'s seed 1 pi_k then held 1000 at every evaluation, where with r_phi itself it fell to about
+    180 three times).
 
     A starting point, not a result: BENCHMARKS.md ("One demonstration of a strong expert") has the runs
     measured with it and what they do not yet reach. The generator alone (TD3, updates every 50 steps, seed 0,
@@ -94,7 +96,8 @@ def few_demo(base: PipelineConfig) -> PipelineConfig:
     cfg = tuned(base)
     generator = _td3(cfg.generator).replace(train_every=50)
     return replace(cfg, generator=generator, policy=_td3(cfg.policy), generator_steps=150_000, virtual_steps=15_000,
-                   generator_reward=replace(cfg.generator_reward, steps_per_update=5), warm_start=True)
+                   generator_reward=replace(cfg.generator_reward, steps_per_update=5), warm_start=True,
+                   maxent=replace(cfg.maxent, average=0.1))
 
 
 PRESETS: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {"tuned": tuned, "paper": paper, "few-demo": few_demo}
