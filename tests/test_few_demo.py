@@ -14,7 +14,7 @@ from acganirl.config import MaxEntConfig
 from acganirl.demos import from_episodes
 from acganirl.errors import UserError
 from acganirl.experts import ExpertLevel
-from acganirl.normalise import expert_ratio, normalised_return, random_return
+from acganirl.normalise import expert_ratio, measure_random_return, normalised_return, random_return
 from acganirl.pipeline_config import PipelineConfig, check_pipeline_config, demo_split, subsample
 
 
@@ -79,6 +79,7 @@ def test_normalised_return_and_the_random_policy_in_the_manifest():
         normalised_return([1.0], 5.0, 5.0)
     for env_id in FEW_DEMO_ENVS:
         assert random_return(env_id) < 100  # measured: Hopper 17.6, HalfCheetah -295.5, Walker2d 1.5, Ant -58.3
+    assert measure_random_return("InvertedPendulum-v5")["mean"] == random_return("InvertedPendulum-v5")  # reproducible
     with pytest.raises(UserError, match="acganirl shipped --measure-random Nope-v0"):
         random_return("Nope-v0")
 

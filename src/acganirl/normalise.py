@@ -40,24 +40,16 @@ def expert_ratio(returns, expert_return: float) -> np.ndarray:
 
 def measure_random_return(env_id: str, episodes: int = RANDOM_EPISODES) -> dict:
     """The uniform-random policy's returns on ``env_id`` (fixed seeds), as the manifest records them."""
-    from acganirl.envs import make_env
+    from acganirl.envs import evaluate, make_env
 
     env = make_env(env_id)
     rng = np.random.default_rng(RANDOM_SEED_OFFSET)
     low, high = env.action_space.low, env.action_space.high
-    returns, lengths = np.zeros(episodes), np.zeros(episodes, np.int64)
     started = time.perf_counter()
-    for i in range(episodes):
-        env.reset(seed=RANDOM_SEED_OFFSET + i)
-        done = False
-        while not done:
-            _, reward, terminated, truncated, _ = env.step(rng.uniform(low, high).astype(np.float32))
-            returns[i] += float(reward)
-            lengths[i] += 1
-            done = terminated or truncated
+    result = evaluate(lambda obs: rng.uniform(low, high).astype(np.float32), env, episodes, RANDOM_SEED_OFFSET)
     env.close()
-    return {"mean": float(returns.mean()), "std": float(returns.std()), "episodes": episodes,
-            "mean_length": float(lengths.mean()),
+    return {"mean": result.mean, "std": result.std, "episodes": episodes,
+            "mean_length": float(result.lengths.mean()),
             "seeds": f"reset(seed={RANDOM_SEED_OFFSET} + i), actions from default_rng({RANDOM_SEED_OFFSET})",
             "wall_time_s": round(time.perf_counter() - started, 1)}
 
