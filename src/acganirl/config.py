@@ -90,6 +90,12 @@ class TrainConfig:
     """Fraction of ``expert_return`` that counts as reaching the expert (metric 1)."""
     stop_at_return: float | None = None
     """Stop early once an evaluation's mean return reaches this value."""
+    policy_average: float | None = None
+    """Polyak rate, per actor gradient step, of an exponential moving average of the actor's parameters.
+    With it the average is the run's policy: evaluations, the result and the saved policy are the
+    average's, while exploration (and the behaviour density) stays the online actor's, whose evaluation
+    return is logged beside it as ``eval_online_return_mean``. The average is updated once per update
+    call, the rate compounded over the call's actor steps: avg <- avg + (1 - (1 - rate)^k) (actor - avg)."""
     progress: bool = True
     """Show a progress bar with interactions, steps/s and the last evaluation return."""
 

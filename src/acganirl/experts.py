@@ -217,7 +217,7 @@ def ship(learner: Learner, level: ExpertLevel, demos: Demonstrations, row: dict,
     name = level.set_name(env_id)
     demo_path = demos.save(Path(data_dir) / "demos" / f"{name}.npz")
     expert_path = Path(data_dir) / "experts" / f"{name}.msgpack"
-    save_expert(expert_path, learner.state.actor_params, learner.agent.low, learner.agent.high,
+    save_expert(expert_path, learner.policy_params, learner.agent.low, learner.agent.high,
                 learner.normalizer.stats(), env_id, learner.config.agent.hidden)
     _, _, split = demos.split(N_HELDOUT, seed)
     entry = {

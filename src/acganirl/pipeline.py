@@ -198,7 +198,8 @@ class Pipeline:
     def _warm_start(self, learner: Learner) -> None:
         """pi_k starts as the generator's actor-critic, and r_phi first trains against the generator's replay.
 
-        Actor, critic and their targets are copied (the optimisers start fresh). Copying the actor
+        Actor, critic and their targets are copied (the optimisers start fresh); where the generator keeps an
+        average of its actor (``policy_average``), that average, its policy, is pi_k's actor. Copying the actor
         alone was not enough: on HalfCheetah-v5 the fresh critic's first update call undid it
         (532 -> -555). r_phi then takes ``maxent.warmup_steps`` steps on D_exp + D_vir against the
         generator's buffer (samples of earlier policies, each with its stored density), so that pi_k's
@@ -207,8 +208,13 @@ class Pipeline:
         generator = self.generator
         copy = lambda tree: jax.tree.map(jax.numpy.copy, tree)  # noqa: E731
         g = generator.state
-        learner.state = learner.state.replace(actor_params=copy(g.actor_params), actor_target=copy(g.actor_target),
+        actor, actor_target = g.actor_params, g.actor_target
+        if generator.actor_average is not None:  # the generator's policy is its actor's average: pi_k starts there
+            actor = actor_target = generator.actor_average
+        learner.state = learner.state.replace(actor_params=copy(actor), actor_target=copy(actor_target),
                                               critic_params=copy(g.critic_params), critic_target=copy(g.critic_target))
+        if learner.actor_average is not None:
+            learner.actor_average = jax.tree.map(np.array, actor)
         learner.normalizer.load_state_dict(generator.normalizer.state_dict())
         for _ in range(-(-self.config.maxent.warmup_steps // self.config.maxent.steps_per_update)):
             self.reward.update(generator.buffer, generator.behaviour_log_prob)
@@ -258,7 +264,7 @@ class Pipeline:
         """pi_k's final deterministic actor as ``policy.msgpack`` (``acganirl evaluate`` reads it): the policy a
         user gets, the last one trained, chosen without the true reward."""
         stats = learner.normalizer.stats()
-        save_expert(self.run_dir.path / POLICY, learner.state.actor_params, learner.agent.low, learner.agent.high,
+        save_expert(self.run_dir.path / POLICY, learner.policy_params, learner.agent.low, learner.agent.high,
                     stats, self.config.env_id, learner.config.agent.hidden)
 
     def run(self) -> dict:

@@ -81,6 +81,15 @@ def paper(base: PipelineConfig) -> PipelineConfig:
                                             steps_per_update=per_call(base.generator_reward.steps_per_update)))
 
 
+POLICY_AVERAGE = 2e-4
+"""The few-demo preset's ``policy_average`` (both phases): a horizon of 5,000 actor steps, 10,000 env steps
+under TD3's delay of 2. In one generator run (Hopper-v5-strong, one episode, seed 0;
+``benchmarks/policy_average_probe.py``) the online actor fell from 3,058 to 66 in its last 4,000
+interactions while this average stayed at 3,028 and 3,049; from 114,000 interactions on it stayed between
+2,687 and 3,053, the online actor between 66 and 3,058. Rate 1e-3 fell to 1,278; 5e-5 lagged (below 700
+until 128,000)."""
+
+
 def few_demo(base: PipelineConfig) -> PipelineConfig:
     """One demonstration of a strong expert (``acganirl bench --suite few-demo``): the tuned preset with TD3 in
     both learner phases; the generator updates every 50 env steps (D 5 steps per call, the tuned ratio of one D
@@ -94,8 +103,9 @@ def few_demo(base: PipelineConfig) -> PipelineConfig:
     one Hopper-v5-strong episode) was at 1,750 after 90,000 interactions.
     """
     cfg = tuned(base)
-    generator = _td3(cfg.generator).replace(train_every=50)
-    return replace(cfg, generator=generator, policy=_td3(cfg.policy), generator_steps=150_000, virtual_steps=15_000,
+    generator = _td3(cfg.generator).replace(train_every=50, policy_average=POLICY_AVERAGE)
+    policy = _td3(cfg.policy).replace(policy_average=POLICY_AVERAGE)
+    return replace(cfg, generator=generator, policy=policy, generator_steps=150_000, virtual_steps=15_000,
                    generator_reward=replace(cfg.generator_reward, steps_per_update=5), warm_start=True,
                    maxent=replace(cfg.maxent, average=0.1))
 

@@ -30,6 +30,7 @@ from typing import Any, Callable, Protocol
 import gymnasium as gym
 import jax
 import numpy as np
+import optax
 from tqdm.auto import tqdm
 
 from acganirl import run_files
@@ -50,6 +51,14 @@ METRIC_FIELDS = [
 ]
 EPISODE_FIELDS = ["interactions", "episode", "return", "length"]
 LOSS_FIELDS = ["interactions", "learner_steps", "critic_loss", "actor_loss", "q_mean"]
+ONLINE_RETURN = "eval_online_return_mean"
+"""With ``policy_average``, the online actor's evaluation return, logged beside the average's."""
+
+
+@jax.jit
+def blend_average(online, average, rate):
+    """average + rate * (online - average), leaf by leaf (``TrainConfig.policy_average``)."""
+    return optax.incremental_update(online, average, rate)
 
 
 class RewardLearner(Protocol):
@@ -84,6 +93,8 @@ def check_config(config: TrainConfig) -> None:
     every = config.agent.actor_every
     if abs(n - round(n)) > 1e-9 or round(n) % every:
         raise UserError(f"train_every * updates_per_step = {n:g} must be a whole multiple of policy_delay = {every}")
+    if config.policy_average is not None and not 0 < config.policy_average <= 1:
+        raise UserError(f"policy_average must be in (0, 1], got {config.policy_average}")
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -149,6 +160,7 @@ class Learner:
         self.noise = make_noise(config.noise, self.agent.half_range, config.noise_scale, config.ou_theta)
         self.rng = np.random.default_rng(config.seed)
         self.state: ActorCriticState = self.agent.init(jax.random.key(config.seed))
+        self.actor_average = None if config.policy_average is None else jax.tree.map(np.array, self.state.actor_params)
         self.t = 0
         self.episode = 0
         self.episode_return = 0.0
@@ -164,12 +176,13 @@ class Learner:
         self.wall_time_before = 0.0
         self.profile = Profile()
         self._run_start: float | None = None
-        self._host_actor = None
+        self._host_actor = self._online_actor = None
         self.run_dir = None
         self.metrics = self.episodes_log = self.losses_log = self.tb = None
         if run_dir is not None:
             self.run_dir = RunDir.open_existing(run_dir) if _resume else RunDir.create(run_dir, to_dict(config), overwrite)
-            self.metrics = CsvLog(self.run_dir.path / run_files.METRICS, METRIC_FIELDS + extra)
+            averaged = [ONLINE_RETURN] if config.policy_average is not None else []
+            self.metrics = CsvLog(self.run_dir.path / run_files.METRICS, METRIC_FIELDS + extra + averaged)
             self.episodes_log = CsvLog(self.run_dir.path / run_files.EPISODES, EPISODE_FIELDS)
             self.losses_log = CsvLog(self.run_dir.path / run_files.LOSSES, LOSS_FIELDS + extra)
         self.obs = self._reset_episode()
@@ -228,13 +241,26 @@ class Learner:
             self.finished = self.finished and self.t >= self.config.total_steps
 
     # --- policy ------------------------------------------------------------------------------
+    @property
+    def policy_params(self):
+        """The run's policy's parameters: the actor's average with ``policy_average``, else the actor's."""
+        return self.actor_average if self.actor_average is not None else self.state.actor_params
+
     def policy(self) -> HostActor:
-        """The current deterministic actor mu_theta as a numpy function obs -> action."""
+        """The run's deterministic policy (:attr:`policy_params`) as a numpy function obs -> action."""
         if self._host_actor is None:
-            params = jax.device_get(self.state.actor_params)
-            stats = self.normalizer.stats()
-            self._host_actor = HostActor(params, self.agent.low, self.agent.high, stats)
+            self._host_actor = HostActor(jax.device_get(self.policy_params), self.agent.low, self.agent.high,
+                                         self.normalizer.stats())
         return self._host_actor
+
+    def online_policy(self) -> HostActor:
+        """The online actor mu_theta, which explores (the same as :meth:`policy` without ``policy_average``)."""
+        if self.actor_average is None:
+            return self.policy()
+        if self._online_actor is None:
+            self._online_actor = HostActor(jax.device_get(self.state.actor_params), self.agent.low, self.agent.high,
+                                           self.normalizer.stats())
+        return self._online_actor
 
     def _explore(self, obs) -> tuple[np.ndarray, float]:
         """The behaviour policy: an action and its log-density given ``obs``.
@@ -248,7 +274,7 @@ class Learner:
             action = self.rng.uniform(self.agent.low, self.agent.high).astype(np.float32)
             return action, uniform_log_prob(self.agent.low, self.agent.high)
         noise = self.noise(self.rng)
-        action = np.clip(self.policy()(obs) + noise, self.agent.low, self.agent.high).astype(np.float32)
+        action = np.clip(self.online_policy()(obs) + noise, self.agent.low, self.agent.high).astype(np.float32)
         return action, self.noise.log_prob(noise)
 
     def behaviour_log_prob(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
@@ -259,7 +285,7 @@ class Learner:
         """
         if self.t < self.config.learning_starts:
             return np.full(actions.shape[:-1], uniform_log_prob(self.agent.low, self.agent.high), np.float32)
-        mean = self.policy()(obs.reshape(-1, obs.shape[-1])).reshape(actions.shape)
+        mean = self.online_policy()(obs.reshape(-1, obs.shape[-1])).reshape(actions.shape)
         return self.noise.log_prob_batch(actions - mean).astype(np.float32)
 
     # --- the loop ------------------------------------------------------------------------------
@@ -326,7 +352,10 @@ class Learner:
         self.last_losses = metrics
         if self.losses_log is not None:
             self.losses_log.append({"interactions": self.counter.count, "learner_steps": self.t, **metrics})
-        self._host_actor = None
+        if self.actor_average is not None:
+            rate = 1.0 - (1.0 - self.config.policy_average) ** (n_critic_steps // self.config.agent.actor_every)
+            self.actor_average = blend_average(self.state.actor_params, self.actor_average, rate)
+        self._host_actor = self._online_actor = None
         return metrics
 
     def evaluate_and_log(self) -> dict:
@@ -344,6 +373,10 @@ class Learner:
             **self.last_losses,
             "wall_time_s": self.wall_time_s(),
         }
+        if self.actor_average is not None:
+            with self.profile.time("evaluation"):
+                online = evaluate(self.online_policy(), self.eval_env, cfg.eval_episodes, cfg.seed + EVAL_SEED_OFFSET)
+            row[ONLINE_RETURN] = online.mean
         self.evaluations.append(row)
         if self.metrics is not None:
             self.metrics.append(row)
@@ -419,6 +452,7 @@ class Learner:
     def state_dict(self) -> dict:
         return {
             "agent": jax.device_get(self.state.replace(key=jax.random.key_data(self.state.key))),
+            "actor_average": jax.device_get(self.actor_average),
             "buffer": self.buffer.state_dict(),
             "normalizer": self.normalizer.state_dict(),
             "noise": self.noise.state_dict(),
@@ -456,6 +490,9 @@ class Learner:
             key = agent.key if jax.dtypes.issubdtype(agent.key.dtype, jax.dtypes.prng_key) \
                 else jax.random.wrap_key_data(jax.numpy.asarray(agent.key))
             self.state = jax.tree.map(jax.numpy.asarray, agent.replace(key=None)).replace(key=key)
+            if self.actor_average is not None:  # a checkpoint from before the average was kept: start it here
+                average = state.get("actor_average")
+                self.actor_average = jax.tree.map(np.array, self.state.actor_params if average is None else average)
             self.buffer = ReplayBuffer.from_state_dict(state["buffer"])
             self.normalizer.load_state_dict(state["normalizer"])
             self.noise.load_state_dict(state["noise"])
@@ -480,7 +517,7 @@ class Learner:
             self.metrics.truncate(state["metric_rows"])
             self.episodes_log.truncate(state["episode_rows"])
             self.losses_log.truncate(state.get("loss_rows", 0))
-        self._host_actor = None
+        self._host_actor = self._online_actor = None
         self.finished = state.get("finished", False)
         self.obs = self._reset_episode(update_stats=False)  # its stats were counted before the checkpoint
 
