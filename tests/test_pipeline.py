@@ -18,7 +18,7 @@ from acganirl.errors import UserError
 from acganirl.irl.reward import MaxEntReward
 from acganirl.pipeline import Pipeline, PipelineConfig, resume_pipeline, run_pipeline
 from acganirl.presets import preset_config
-from acganirl.reward_export import LearnedRewardWrapper, load_reward
+from acganirl.reward_export import LearnedRewardWrapper, load_reward, retrain, run_policy_config
 
 TINY = TrainConfig(learning_starts=300, train_every=300, eval_every=600, eval_episodes=1, progress=False)
 
@@ -168,6 +168,20 @@ def test_learned_reward_exports_and_wraps_an_env(tmp_path):
     batch = reward(np.stack([obs, obs]), np.stack([action, action]))
     assert batch.shape == (2,) and batch[0] == pytest.approx(r, rel=1e-5)
     assert r >= 0  # the default softplus output
+
+
+def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
+    policy = TINY.replace(noise_scale=0.2, agent=dataclasses.replace(TINY.agent, td3=True), policy_average=0.01,
+                          train_every=100)
+    run_pipeline(tiny("irl", policy=policy), tmp_path / "run")
+    learner, result = retrain(tmp_path / "run", steps=400, seed=3, progress=False)
+    cfg = learner.config
+    assert cfg.agent.td3 and cfg.policy_average == 0.01 and cfg.train_every == 100 and cfg.noise_scale == 0.2
+    assert (cfg.seed, cfg.total_steps, result.interactions) == (3, 400, 400)
+    assert learner.reward_params is not None and (tmp_path / "run" / "retrain-s3" / "metrics.csv").is_file()
+    bare = tmp_path / "reward.msgpack"  # a reward file alone has no run settings: DDPG's defaults
+    bare.write_bytes((tmp_path / "run" / "reward.msgpack").read_bytes())
+    assert run_policy_config(bare) is None
 
 
 def test_presets_differ_where_documented():

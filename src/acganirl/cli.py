@@ -257,7 +257,8 @@ def reward(run_dir: Positional[Path], out: Path | None = None) -> None:
 
 
 def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progress: bool = True) -> None:
-    """Train a fresh DDPG policy from scratch on the frozen learned reward of RUN_DIR; report its true return.
+    """Train a fresh policy from scratch on the frozen learned reward of RUN_DIR (with the run's pi_k settings);
+    report its true return, and its normalised return where the run's summary gives the expert's.
 
     Args:
         run_dir: a finished IRL run directory (or a reward.msgpack file).
@@ -270,6 +271,24 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
     learner, result = run_retrain(run_dir, steps, seed, progress=progress)
     print(f"retrained on the learned reward of {run_dir}: true-reward return final {result.final_eval_return:.1f}, "
           f"best {result.best_eval_return:.1f} after {result.interactions} interactions; run directory {learner.run_dir.path}")
+    summary = Path(run_dir) / "summary.json"
+    if summary.is_file():
+        import json
+
+        import numpy as np
+
+        from acganirl.normalise import normalised_return, random_return
+
+        env_id, expert = learner.config.env_id, json.loads(summary.read_text())["expert_return"]
+        try:
+            random = random_return(env_id)
+        except UserError:  # never measured for this env: the true return above is the report
+            random = None
+        if random is not None and expert is not None:
+            last5 = np.mean([row["eval_return_mean"] for row in learner.evaluations[-5:]])
+            score = float(normalised_return(last5, random, expert))
+            print(f"normalised (R - R_random) / (R_expert - R_random), mean of the last 5 evaluations: {score:.2f} "
+                  f"(R_expert {expert:.1f}, R_random {random:.1f})")
 
 
 def evaluate(expert_file: Positional[Path], episodes: int = 10, seed: int = 0) -> None:

@@ -4,13 +4,14 @@ A reward file (``reward.msgpack``) holds the network's parameters and
 architecture, the pair scaling it was trained with, and the env id. Loaded, it
 is a plain callable ``reward(obs, action) -> r`` on batches in the environment's
 units, and :class:`LearnedRewardWrapper` puts it into any Gymnasium env.
-``retrain`` trains a fresh DDPG policy from scratch on the frozen reward and
+``retrain`` trains a fresh policy from scratch on the frozen reward and
 reports its true-reward return: the test that IRL recovered a reward, not only
 a policy.
 """
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet
 from acganirl.pairs import PairScaler
-from acganirl.run_files import REWARD
+from acganirl.run_files import CONFIG, REWARD
 
 
 def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
@@ -108,13 +109,32 @@ def find_reward(run_dir: str | os.PathLike) -> Path:
     return path
 
 
+def run_policy_config(run_dir: str | os.PathLike) -> TrainConfig | None:
+    """pi_k's settings in an IRL run folder's ``config.json``; None for a bare reward file or a folder without one."""
+    from acganirl.config import from_dict
+
+    path = Path(run_dir) / CONFIG
+    if not path.is_file():
+        return None
+    try:
+        return from_dict(TrainConfig, json.loads(path.read_text())["policy"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise UserError(f"{path} has no readable pi_k settings ({type(exc).__name__}: {exc})") from None
+
+
 def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.PathLike | None = None,
             config: TrainConfig | None = None, progress: bool = True):
-    """A fresh DDPG policy on the frozen r_phi of ``run_dir``; evaluated on the true reward."""
+    """A fresh policy on the frozen r_phi of ``run_dir``, evaluated on the true reward.
+
+    Its settings are ``config``, else pi_k's in the run's ``config.json`` (the backbone, layout and
+    policy average that learned on this reward during the run), else DDPG's defaults with 2,000
+    random steps (a bare reward file). Nothing of the run's policy is copied: the actor and critic
+    start from the new seed's initialisation.
+    """
     from acganirl.rl.learner import Learner
 
     reward = load_reward(find_reward(run_dir))
-    base = config or TrainConfig(learning_starts=2_000)
+    base = config or run_policy_config(run_dir) or TrainConfig(learning_starts=2_000)
     cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
     out = out or Path(run_dir) / f"retrain-s{seed}"
     learner = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
