@@ -87,7 +87,7 @@ under TD3's delay of 2. In one generator run (Hopper-v5-strong, one episode, see
 ``benchmarks/policy_average_probe.py``) the online actor fell from 3,058 to 66 in its last 4,000
 interactions while this average stayed at 3,028 and 3,049; from 114,000 interactions on it stayed between
 2,687 and 3,053, the online actor between 66 and 3,058. Rate 1e-3 fell to 1,278; 5e-5 lagged (below 700
-until 128,000)."""
+until 128,000); it first reached 0.9 of R_expert at 104,000, 8,000 after the online actor."""
 
 
 def few_demo(base: PipelineConfig) -> PipelineConfig:
