@@ -96,7 +96,9 @@ def few_demo(base: PipelineConfig) -> PipelineConfig:
     step per 10 policy steps); half of a 300,000-interaction budget to the generator, 5% to D_vir, pi_k
     warm-started from the generator, and pi_k reading r_phi's Polyak average (rate 0.1 per update call: on
     ``make demo``'s seed 1 pi_k then held 1000 at every evaluation, where with r_phi itself it fell to about
-    180 three times).
+    180 three times). In both phases the policy is an average of the actor's parameters
+    (:data:`POLICY_AVERAGE`): evaluations, D_vir, the warm start and the saved policy read it, the online
+    actor explores.
 
     A starting point, not a result: BENCHMARKS.md ("One demonstration of a strong expert") has the runs
     measured with it and what they do not yet reach. The generator alone (TD3, updates every 50 steps, seed 0,
