@@ -10,6 +10,7 @@ import gymnasium as gym
 import jax
 import numpy as np
 import pytest
+from conftest import without_wall_times
 
 from acganirl.adversarial.gan import GANConfig
 from acganirl.bc import BCConfig
@@ -262,3 +263,47 @@ def test_warm_start_needs_matching_actor_critics(tmp_path):
     with pytest.raises(UserError, match="same actor-critic settings"):
         run_pipeline(config, tmp_path / "run")
     assert not (tmp_path / "run").exists()  # refused before the generator spent anything
+
+
+def test_warm_start_replay_continues_the_generators_data_and_resumes_bit_for_bit(tmp_path, monkeypatch):
+    from acganirl.rl.learner import Learner
+
+    policy = TINY.replace(noise_scale=0.2, checkpoint_every=300)
+    config = tiny("ac-gan-irl", total_steps=2_400, warm_start=True, warm_start_replay=True, policy=policy)
+    config = config.replace(maxent=dataclasses.replace(config.maxent, warmup_steps=30, steps_per_update=10))
+    seen = {}
+    original_run, original_evaluate = Learner.run, Learner.evaluate_and_log
+
+    def run(self):
+        if self.run_dir is not None and self.run_dir.path.name == "irl" and "irl" not in seen:
+            seen["irl"] = (self.buffer.size, self.buffer.capacity, self.config.learning_starts,
+                           self.buffer.obs[:self.buffer.size].copy())
+        return original_run(self)
+
+    monkeypatch.setattr(Learner, "run", run)
+    pipeline = Pipeline(config, tmp_path / "reference")
+    reference = pipeline.run()
+    size, capacity, learning_starts, obs = seen["irl"]
+    assert (size, capacity, learning_starts) == (600, 600 + 1_500, 0)  # 600 generator steps, 1,500 left for pi_k
+    np.testing.assert_array_equal(obs, pipeline.generator.buffer.obs[:600])
+    assert reference["interactions"]["total"] == 2_400  # the copied transitions are not counted twice
+    with pytest.raises(UserError, match="set warm_start too"):
+        run_pipeline(tiny("ac-gan-irl", warm_start_replay=True), tmp_path / "refused")
+
+    class Crash(Exception):
+        pass
+
+    def evaluate_then_crash(self):
+        row = original_evaluate(self)
+        if self.run_dir.path.name == "irl" and self.run_dir.has_checkpoint():
+            raise Crash
+        return row
+
+    monkeypatch.setattr(Learner, "evaluate_and_log", evaluate_then_crash)
+    with pytest.raises(Crash):
+        run_pipeline(config, tmp_path / "run")
+    monkeypatch.setattr(Learner, "evaluate_and_log", original_evaluate)
+    resumed = resume_pipeline(tmp_path / "run")
+    assert resumed["policy"]["final_return"] == pytest.approx(reference["policy"]["final_return"])
+    full, part = (without_wall_times(tmp_path / name / "irl" / "metrics.csv") for name in ("reference", "run"))
+    assert full == part

@@ -55,6 +55,7 @@ from acganirl.irl.reward import MaxEntReward
 from acganirl.pairs import PairScaler
 from acganirl.pipeline_config import (HELDOUT_SHARE, PipelineConfig, check_pipeline_config, demo_split,  # noqa: F401
                                       extend_budget, read_extensions, read_pipeline_config)
+from acganirl.rl.buffer import ReplayBuffer
 from acganirl.rl.learner import Learner
 from acganirl.rollout import episode_seeds
 from acganirl.run_files import (EXTENSIONS, GENERATOR_DIR, IRL_DIR, IRL_START, LEARNING_CURVE, METRICS,  # noqa: F401
@@ -186,7 +187,10 @@ class Pipeline:
             write_json(start_file, {"interactions": start})
         self.irl_start = json.loads(start_file.read_text())["interactions"]
         fresh = not (self.run_dir.path / IRL_DIR / RunDir.CHECKPOINT).exists()
-        self.policy_learner = self._learner(IRL_DIR, self._rl_config(c.policy, remaining), self.reward, stop)
+        policy_config = self._rl_config(c.policy, remaining)
+        if c.warm_start_replay and self.generator is not None:
+            policy_config = policy_config.replace(learning_starts=0)  # it acts with the copied policy at once
+        self.policy_learner = self._learner(IRL_DIR, policy_config, self.reward, stop)
         self.policy_learner.extend(remaining)  # a resumed run whose budget was raised (Pipeline.resume)
         if fresh and c.warm_start and self.generator is not None:
             self._warm_start(self.policy_learner)
@@ -216,6 +220,9 @@ class Pipeline:
         if learner.actor_average is not None:
             learner.actor_average = jax.tree.map(np.array, actor)
         learner.normalizer.load_state_dict(generator.normalizer.state_dict())
+        if self.config.warm_start_replay:  # pi_k's replay begins with the generator's, room for its own after it
+            capacity = min(learner.config.buffer_size, generator.buffer.size + learner.config.total_steps)
+            learner.buffer = ReplayBuffer.from_state_dict(generator.buffer.state_dict()).resized(capacity)  # a copy
         for _ in range(-(-self.config.maxent.warmup_steps // self.config.maxent.steps_per_update)):
             self.reward.update(generator.buffer, generator.behaviour_log_prob)
         self.reward.restart_average()

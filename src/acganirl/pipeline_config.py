@@ -76,6 +76,11 @@ class PipelineConfig:
     """r_phi and its MaxEnt updates, including the virtual-to-real mix ratio."""
     warm_start: bool = False
     """ac-gan-irl: start pi_k as the generator's actor-critic instead of from scratch (:meth:`Pipeline._warm_start`)."""
+    warm_start_replay: bool = False
+    """With ``warm_start``, pi_k also continues the generator's data: its replay starts as a copy of the
+    generator's (transitions already counted in the generator phase) and it skips the random-action phase
+    (``learning_starts`` 0), acting with the copied policy from its first step. Without it, pi_k's first
+    ``policy.learning_starts`` steps are uniformly random and its first updates see only those."""
     bc: BCConfig = field(default_factory=BCConfig)
     """bc: the regression."""
 
@@ -97,6 +102,8 @@ def check_pipeline_config(config: PipelineConfig) -> None:
                         "for the IRL phase")
     if algo.has_generator and config.warm_start and config.generator.agent != config.policy.agent:
         raise UserError("warm_start needs the same actor-critic settings (generator.agent and policy.agent)")
+    if config.warm_start_replay and not config.warm_start:
+        raise UserError("warm_start_replay continues a warm start: set warm_start too")
     if algo.has_irl_phase and config.policy.noise != "gaussian":
         raise UserError("the MaxEnt phase needs action densities: policy.noise must be 'gaussian'")
 

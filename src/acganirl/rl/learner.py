@@ -217,7 +217,7 @@ class Learner:
     def extend(self, total_steps: int) -> None:
         """Raise the budget to ``total_steps``, so that :meth:`run` goes on from where it ended.
 
-        The replay buffer grows with it (its capacity is ``min(buffer_size, total_steps)``).
+        The replay buffer grows with it (to a capacity of at least ``min(buffer_size, total_steps)``).
         Nothing else in the loop reads the budget, so the extended run trains as a run given
         ``total_steps`` from the start does, with two exceptions: when the old budget ended
         mid-episode the continuation starts a new episode (as every resume does), and when it
@@ -236,7 +236,8 @@ class Learner:
                 self.run_dir.write_config(to_dict(self.config))
         # Also when the budget was raised by a process killed before its next checkpoint: the
         # checkpoint then holds the old buffer and ``finished``, the config the new budget.
-        self.buffer = self.buffer.resized(min(self.config.buffer_size, self.config.total_steps))
+        needed = min(self.config.buffer_size, self.config.total_steps)  # never shrinks: a buffer seeded with an
+        self.buffer = self.buffer.resized(max(needed, self.buffer.capacity))  # earlier phase's data keeps it
         if not self.stopped_early:
             self.finished = self.finished and self.t >= self.config.total_steps
 
