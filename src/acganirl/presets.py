@@ -98,7 +98,11 @@ def few_demo(base: PipelineConfig) -> PipelineConfig:
     ``make demo``'s seed 1 pi_k then held 1000 at every evaluation, where with r_phi itself it fell to about
     180 three times). In both phases the policy is an average of the actor's parameters
     (:data:`POLICY_AVERAGE`): evaluations, D_vir, the warm start and the saved policy read it, the online
-    actor explores.
+    actor explores. pi_k continues the generator's data (``warm_start_replay``: its replay starts as the
+    generator's, no random-action phase) and r_phi has D's gradient penalty (weight 10). On Hopper-v5-strong,
+    one episode, seed 0 (BENCHMARKS.md): with neither, pi_k fell from the generator's 3,085 to about 1,000
+    (standing still to the time limit) and ended at 0.33 of the expert; with the replay, 1.11 after a dip to
+    300 for 10,000 interactions; with both, between 3,020 and 3,244 at every evaluation of the IRL phase.
 
     A starting point, not a result: BENCHMARKS.md ("One demonstration of a strong expert") has the runs
     measured with it and what they do not yet reach. The generator alone (TD3, updates every 50 steps, seed 0,
@@ -109,7 +113,7 @@ def few_demo(base: PipelineConfig) -> PipelineConfig:
     policy = _td3(cfg.policy).replace(policy_average=POLICY_AVERAGE)
     return replace(cfg, generator=generator, policy=policy, generator_steps=150_000, virtual_steps=15_000,
                    generator_reward=replace(cfg.generator_reward, steps_per_update=5), warm_start=True,
-                   maxent=replace(cfg.maxent, average=0.1))
+                   warm_start_replay=True, maxent=replace(cfg.maxent, average=0.1, grad_penalty=10.0))
 
 
 PRESETS: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {"tuned": tuned, "paper": paper, "few-demo": few_demo}
