@@ -57,7 +57,6 @@ training, evaluations included) and prints each row.
 """
 
 import argparse
-import csv
 import hashlib
 import json
 import math
@@ -80,8 +79,8 @@ from imitation.rewards.reward_nets import BasicRewardNet, NormalizedRewardNet
 from imitation.util import logger as imit_logger
 from imitation.util.networks import RunningNorm, training
 from imitation.util.util import make_vec_env
+from peer_eval import evaluation_row, write_rows
 
-EVAL_SEED_OFFSET = 1_000_000
 N_ENVS = 8  # imitation's scripts/ingredients/environment.py: num_vec = 8
 
 # imitation's tuned_hps/gail_seals_*_best_hp_eval.json: "rl.batch_size" (interactions per round),
@@ -168,24 +167,10 @@ class Evaluation(BaseCallback):
     def _on_step(self) -> bool:
         if self.num_timesteps < min(self.next, self.total):
             return True
-        returns = []
-        for i in range(self.episodes):
-            obs, _ = self.env.reset(seed=EVAL_SEED_OFFSET + self.seed + i)
-            done, total = False, 0.0
-            while not done:
-                action, _ = self.model.predict(obs, deterministic=True)
-                obs, reward, terminated, truncated, _ = self.env.step(action)
-                total += float(reward)
-                done = terminated or truncated
-            returns.append(total)
-        row = {"interactions": self.num_timesteps, "eval_return_mean": float(np.mean(returns)),
-               "eval_return_std": float(np.std(returns)), "wall_time_s": round(time.perf_counter() - self.t0, 1)}
+        row = evaluation_row(self.model, self.env, self.episodes, self.seed, self.num_timesteps, self.t0)
         self.rows.append(row)
         print(row, flush=True)
-        with open(self.out, "w", newline="") as f:
-            writer = csv.DictWriter(f, list(row))
-            writer.writeheader()
-            writer.writerows(self.rows)
+        write_rows(self.out, self.rows)
         while self.next <= self.num_timesteps:
             self.next += self.every
         self.finished = self.num_timesteps >= self.total

@@ -13,7 +13,6 @@ Writes a CSV (interactions, eval_return_mean, eval_return_std, wall_time_s) and 
 """
 
 import argparse
-import csv
 import time
 
 import gymnasium as gym
@@ -21,7 +20,8 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import NormalActionNoise
 
-EVAL_SEED_OFFSET = 1_000_000
+from peer_eval import evaluation_row, write_rows
+
 
 
 class Evaluation(BaseCallback):
@@ -32,24 +32,10 @@ class Evaluation(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.num_timesteps % self.every == 0:
-            returns = []
-            for i in range(self.episodes):
-                obs, _ = self.env.reset(seed=EVAL_SEED_OFFSET + self.seed + i)
-                done, total = False, 0.0
-                while not done:
-                    action, _ = self.model.predict(obs, deterministic=True)
-                    obs, reward, terminated, truncated, _ = self.env.step(action)
-                    total += float(reward)
-                    done = terminated or truncated
-                returns.append(total)
-            row = {"interactions": self.num_timesteps, "eval_return_mean": float(np.mean(returns)),
-                   "eval_return_std": float(np.std(returns)), "wall_time_s": round(time.perf_counter() - self.t0, 1)}
+            row = evaluation_row(self.model, self.env, self.episodes, self.seed, self.num_timesteps, self.t0)
             self.rows.append(row)
             print(row, flush=True)
-            with open(self.out, "w", newline="") as f:
-                writer = csv.DictWriter(f, list(row))
-                writer.writeheader()
-                writer.writerows(self.rows)
+            write_rows(self.out, self.rows)
         return True
 
 

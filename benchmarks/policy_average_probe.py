@@ -19,12 +19,11 @@ from pathlib import Path
 
 import jax
 import numpy as np
-import optax
 
 from acganirl.envs import EVAL_SEED_OFFSET, evaluate
 from acganirl.pipeline import Pipeline
 from acganirl.presets import preset_config
-from acganirl.rl.learner import Learner
+from acganirl.rl.learner import Learner, blend_average
 from acganirl.rl.policy import HostActor
 
 
@@ -47,7 +46,6 @@ def main() -> None:
     averages: dict[float, object] = {}
     rows: list[dict] = []
     original_train, original_evaluate = Learner.train, Learner.evaluate_and_log
-    blend = jax.jit(lambda online, avg, beta: optax.incremental_update(online, avg, beta))
 
     def train(self, n_critic_steps):
         metrics = original_train(self, n_critic_steps)
@@ -56,24 +54,20 @@ def main() -> None:
             if rate not in averages:
                 averages[rate] = jax.tree.map(np.array, self.state.actor_params)
             beta = 1.0 - (1.0 - rate) ** actor_steps  # the per-step average applied once per call
-            averages[rate] = blend(self.state.actor_params, averages[rate], beta)
+            averages[rate] = blend_average(self.state.actor_params, averages[rate], beta)
         return metrics
 
     def evaluate_and_log(self):
         row = original_evaluate(self)
         stats = self.normalizer.stats()
-        policies = {"online": self.policy(), "target": HostActor(jax.device_get(self.state.actor_target),
-                                                                  self.agent.low, self.agent.high, stats)}
+        policies = {"online": self.online_policy(), "target": HostActor(jax.device_get(self.state.actor_target),
+                                                                         self.agent.low, self.agent.high, stats)}
         for rate, params in averages.items():
             policies[f"ema{rate:g}"] = HostActor(jax.device_get(params), self.agent.low, self.agent.high, stats)
-        for name, policy in policies.items():
-            ev = row if name == "online" else None
-            if ev is None:
-                result = evaluate(policy, self.eval_env, self.config.eval_episodes, self.config.seed + EVAL_SEED_OFFSET)
-                mean, std = result.mean, result.std
-            else:
-                mean, std = row["eval_return_mean"], row["eval_return_std"]
-            rows.append({"interactions": row["interactions"], "policy": name, "return_mean": mean, "return_std": std})
+        for name, policy in policies.items():  # the online actor too: a preset's own policy_average is what row holds
+            result = evaluate(policy, self.eval_env, self.config.eval_episodes, self.config.seed + EVAL_SEED_OFFSET)
+            rows.append({"interactions": row["interactions"], "policy": name, "return_mean": result.mean,
+                         "return_std": result.std})
         line = "  ".join(f"{r['policy']} {r['return_mean']:.0f}" for r in rows[-len(policies):])
         print(f"{row['interactions']:>7}  {line}", flush=True)
         write(args.out / "probe.csv", rows)
