@@ -13,12 +13,12 @@ from acganirl.cli import main
 from acganirl.errors import UserError
 from acganirl.forecast.decoder import plan_polyline
 from acganirl.forecast.experiment import DEFAULT_SCENE_FILE, DEFAULT_EXTENTS
-from acganirl.forecast.grid import END, GridSpec, expert_path, padded_expert_paths, path_actions
+from acganirl.forecast.grid import END, GridSpec, expert_path, padded_expert_paths, padded_plans, path_actions
 from acganirl.forecast.metrics import (constant_velocity_forecast, ctrv_forecast, forecast_metrics, manoeuvres,
                                        offroad_rate)
 from acganirl.forecast.model import RewardTrainConfig, train_reward
 from acganirl.forecast.planning import expected_visitation, plan_log_likelihood, sample_plans, soft_q_values
-from acganirl.forecast.predict import kmeans
+from acganirl.forecast.predict import SINGLE_GUESSES, kmeans, single_guesses
 from acganirl.forecast.scenes import (heading_from_past, load_scene_splits, save_scene_splits, to_target_frame,
                                       to_world_frame)
 from acganirl.forecast.virtual import SceneGridEnv, remove_loops
@@ -102,13 +102,39 @@ def test_loss_gradient_is_the_visitation_difference():
 def test_sampled_plans_match_the_expected_end_distribution():
     path = jnp.full((10, 10), -0.4)
     goal = jax.random.normal(jax.random.PRNGKey(2), (10, 10))
-    cells, lengths = sample_plans(jax.random.PRNGKey(3), path, goal, GRID.start_cell, 12, 20_000)
+    cells, lengths, _ = sample_plans(jax.random.PRNGKey(3), path, goal, GRID.start_cell, 12, 20_000)
     cells, lengths = np.asarray(cells), np.asarray(lengths)
     steps = np.diff(np.stack(np.divmod(cells, 10), -1), axis=1)
     assert (np.abs(steps).sum(-1) <= 1).all()  # one move at a time, then standing at the end cell
     ends = np.bincount(cells[np.arange(len(cells)), lengths], minlength=100) / len(cells)
     _, expected = expected_visitation(path, goal, GRID.start_cell, 12)
     assert np.abs(ends - np.asarray(expected).ravel()).max() < 0.015
+
+
+def test_sampled_plans_carry_their_log_likelihood():
+    path = jax.random.normal(jax.random.PRNGKey(4), (10, 10)) - 0.5
+    goal = jax.random.normal(jax.random.PRNGKey(5), (10, 10))
+    cells, lengths, log_probs = map(np.asarray, sample_plans(jax.random.PRNGKey(6), path, goal, GRID.start_cell, 12, 64))
+    paths = [c[: n + 1] for c, n in zip(cells, lengths)]
+    padded, actions, _ = padded_plans(paths, [path_actions(GRID, p) for p in paths], 12)
+    np.testing.assert_array_equal(padded, cells)
+    np.testing.assert_allclose(log_probs, plan_log_likelihood(path, goal, padded, actions, 12), rtol=1e-5, atol=1e-5)
+    assert len(set(lengths.tolist())) > 1 and (log_probs < 0).all()
+
+
+def test_single_guesses_pick_the_mode_the_likeliest_plan_and_the_mean():
+    rng = np.random.default_rng(1)
+    left = rng.normal((0.0, 3.0), 0.1, (30, 4, 2))
+    right = rng.normal((0.0, -3.0), 0.1, (20, 4, 2))
+    decoded = jnp.asarray(np.concatenate([left, right]), jnp.float32)
+    log_probs = jnp.asarray(np.r_[np.full(30, -5.0), -1.0, np.full(19, -4.0)])  # one right plan is the likeliest
+    largest = kmeans(decoded.reshape(50, -1), 2)[0][0].reshape(4, 2)
+    guesses = {k: np.asarray(v) for k, v in single_guesses(decoded, log_probs, largest).items()}
+    assert set(guesses) == set(SINGLE_GUESSES)
+    np.testing.assert_allclose(guesses["largest-cluster"], left.mean(0), atol=1e-5)
+    np.testing.assert_allclose(guesses["likeliest-plan"], right[0], atol=1e-6)
+    np.testing.assert_allclose(guesses["sample-mean"], np.concatenate([left, right]).mean(0), atol=1e-5)
+    assert abs(guesses["sample-mean"][:, 1]).max() < 1.0  # between the two modes: a path neither takes
 
 
 def test_metrics_by_hand():
@@ -256,8 +282,17 @@ def test_forecast_commands_end_to_end(tmp_path, tiny_scene_file, capsys):
     table = (out / "results.md").read_text()
     for row in ("constant velocity", "CTRV", "| model ", "lane change / turn", "minADE_5"):
         assert row in table
-    rows = json.loads((out / "eval.json").read_text())["rows"]
+    result = json.loads((out / "eval.json").read_text())
+    rows = result["rows"]
     assert len(rows) == 6 and all(np.isfinite(r["minADE_5"]) for r in rows)
+    assert "the best single guess (K = 1 above: largest-cluster)" in table
+    singles = {(r["subset"], r["method"], r["single_guess"]): r for r in result["single_guess_rows"]}
+    assert {g for _, m, g in singles if m == "model"} == set(SINGLE_GUESSES)
+    chosen = next(r for r in rows if r["subset"] == "all" and r["method"] == "model")
+    assert chosen["minADE_1"] == singles["all", "model", "largest-cluster"]["minADE_1"]
+    assert singles["all", "constant velocity", "-"]["minADE_1"] == next(
+        r["minADE_1"] for r in rows if r["subset"] == "all" and r["method"] == "constant velocity")
+    assert (out / "single_guess.csv").read_text().startswith("subset,method,single_guess,scenes,minADE_1")
     assert (out / "figure5.png").stat().st_size > 10_000
     assert main(["forecast", "eval", str(tmp_path / "nothing"), "--out", str(out)]) == 2
     assert "is not a run directory" in capsys.readouterr().err

@@ -60,7 +60,7 @@ def train(config: Annotated[ForecastConfig, tyro.conf.arg(name="")], run_dir: Pa
 
 
 def evaluate(run_dirs: Positional[tuple[Path, ...]], out: Path = Path("runs/forecast-eval"), samples: int = 200,
-             seed: int = 0, ks: tuple[int, ...] = (1, 5, 10, 20)) -> None:
+             seed: int = 0, ks: tuple[int, ...] = (1, 5, 10, 20), single_guess: str = "largest-cluster") -> None:
     """Predict the test split with each run; write the results table (Markdown, CSV) and figure5.png.
 
     Args:
@@ -69,16 +69,18 @@ def evaluate(run_dirs: Positional[tuple[Path, ...]], out: Path = Path("runs/fore
         samples: plans sampled per scene before clustering.
         seed: seeds the plan sampling.
         ks: the numbers K of predicted trajectories whose best-of-K errors are reported (5 among them).
+        single_guess: the K = 1 trajectory: largest-cluster, likeliest-plan or sample-mean (every one is compared
+            in single_guess.csv).
     """
     from acganirl.forecast.evaluate import FIGURE_K, evaluate_runs
 
-    rows = evaluate_runs(list(run_dirs), out, samples, seed, ks=ks)
+    rows = evaluate_runs(list(run_dirs), out, samples, seed, ks=ks, single_guess=single_guess)
     for row in rows:
         if row["method"] and row["subset"] == "all":
             errors = "  ".join(f"minADE/FDE_{k} {row[f'minADE_{k}']:.2f}/{row[f'minFDE_{k}']:.2f}"
                                for k in sorted(set(ks)))
             print(f"{row['method']:>24}: {errors}  miss_{FIGURE_K} {row[f'miss_rate_{FIGURE_K}']:.2f}")
-    print(f"wrote {out}/results.md, results.csv and figure5.png")
+    print(f"wrote {out}/results.md, results.csv, single_guess.csv and figure5.png")
 
 
 COMMANDS = {"make-data": make_data, "train": train, "eval": evaluate}

@@ -7,7 +7,9 @@ columns: minADE_K, minFDE_K (best-of-K ADE / FDE) and miss rate (2 m) for each K
 K = 5 trajectories where the scenes have a raster; one table over all test scenes and one
 over the subset of manoeuvres other than straight, named for the source's agents
 (:func:`~.metrics.label_manoeuvres`: lane change / turn for vehicles, turning / stopping
-for pedestrians). Prediction speed is timed with K = 5 alone, after compilation.
+for pedestrians). K = 1 is the chosen single guess (:data:`~.predict.SINGLE_GUESSES`); a second
+table (``single_guess.csv``) gives minADE_1, minFDE_1 and the miss rate of every single guess of every
+run beside the physics baselines. Prediction speed is timed with K = 5 alone, after compilation.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from acganirl.forecast.features import scene_inputs
 from acganirl.forecast.figure import plot_figure5
 from acganirl.forecast.metrics import (constant_velocity_forecast, ctrv_forecast, forecast_metrics,
                                        label_manoeuvres, offroad_rate, subset_name)
-from acganirl.forecast.predict import predict
+from acganirl.forecast.predict import SINGLE_GUESS, check_single_guess, predict
 from acganirl.rundir import write_json
 from acganirl.tables import markdown_table
 
@@ -56,13 +58,16 @@ def _metrics_row(predictions_by_k: dict, future, scenes, subset) -> dict:
     return row
 
 
-def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=print, ks=KS) -> list[dict]:
-    """Predict the test split with every run; write results.md, results.csv, figure5.png, eval.json to ``out``."""
+def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=print, ks=KS,
+                  single_guess: str = SINGLE_GUESS) -> list[dict]:
+    """Predict the test split with every run; write results.md, results.csv, single_guess.csv, figure5.png and
+    eval.json to ``out``. K = 1 in the results table is ``single_guess``; single_guess.csv compares them all."""
     from acganirl.forecast.experiment import load_run
 
     if not run_dirs:
         raise UserError("forecast eval needs at least one run directory")
     ks = check_ks(ks, n_samples)
+    check_single_guess(single_guess)
     loaded = [(Path(d), *load_run(d)) for d in run_dirs]
     test = loaded[0][2]["test"]
     for run_dir, _, splits, *_ in loaded[1:]:
@@ -74,20 +79,23 @@ def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=
     subsets = {"all": np.ones(len(test), bool), subset_name(names): kinds > 0}
     methods = {"constant velocity": {k: constant_velocity_forecast(test.past, test.dt, test.n_future) for k in ks},
                "CTRV": {k: ctrv_forecast(test.past, test.dt, test.n_future) for k in ks}}
-    speeds, figure = {}, None
+    speeds, figure, singles = {}, None, {}
     for run_dir, config, splits, grid, reward_params, decoder_params in loaded:
         name = "model + virtual" if config.virtual else "model"
         if name in methods:
             name = f"{name} ({run_dir.name})"
         inputs = scene_inputs(test, grid)
-        predictions, goals, _, goal_maps = predict(test, inputs, config.reward, reward_params, config.decoder,
-                                                   decoder_params, grid, config.reward.horizon, n_samples, ks, seed)
+        forecast = predict(test, inputs, config.reward, reward_params, config.decoder, decoder_params, grid,
+                           config.reward.horizon, n_samples, ks, seed, single_guess=single_guess)
+        predictions, goal_maps = forecast.by_k, forecast.goal_maps
         methods[name] = predictions
+        singles.update({(name, guess): trajectories[:, None] for guess, trajectories in forecast.single.items()})
         speeds[name] = _prediction_speed(test, inputs, config, reward_params, decoder_params, grid, n_samples)
         log(f"{name}: {speeds[name]:.0f} test scenes/s with K = {FIGURE_K} ({n_samples} sampled plans each)")
         if figure is None:
             figure = (grid, goal_maps, predictions[FIGURE_K], name)
-    rows = []
+    rows, single_rows = [], []
+    baselines = {(method, "-"): methods[method][1] for method in ("constant velocity", "CTRV")}
     for label, subset in subsets.items():
         if not subset.any():
             log(f"no test scene in the subset {label!r}: its table is left out")
@@ -95,9 +103,12 @@ def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=
         for method, predictions in methods.items():
             rows.append({"subset": label, "method": method, "scenes": int(subset.sum()),
                          **_metrics_row(predictions, future, test, subset)})
+        for (method, guess), predictions in {**baselines, **singles}.items():
+            single_rows.append({"subset": label, "method": method, "single_guess": guess, "scenes": int(subset.sum()),
+                                **forecast_metrics(predictions[subset], future[subset], 1)})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _write_tables(out, rows, test, names, kinds, speeds, loaded)
+    _write_tables(out, rows, single_rows, single_guess, test, names, kinds, speeds, loaded)
     grid, goal_maps, predictions5, name = figure
     index = figure_scenes(test, kinds)
     titles = [f"{test.scenario_names[test.scenario[i]]}, {names[kinds[i]].replace('_', ' ')}" for i in index]
@@ -131,12 +142,19 @@ def _prediction_speed(test, inputs, config, reward_params, decoder_params, grid,
     return count / (time.perf_counter() - start)
 
 
-def _write_tables(out: Path, rows: list[dict], test, names, kinds, speeds: dict, loaded) -> None:
+def _write_csv(path: Path, rows: list[dict]) -> list[str]:
     fields = list(dict.fromkeys(k for row in rows for k in row))
-    with open(out / "results.csv", "w", newline="") as f:
+    with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, fields)
         writer.writeheader()
         writer.writerows(rows)
+    return fields
+
+
+def _write_tables(out: Path, rows: list[dict], single_rows: list[dict], single_guess: str, test, names, kinds,
+                  speeds: dict, loaded) -> None:
+    fields = _write_csv(out / "results.csv", rows)
+    _write_csv(out / "single_guess.csv", single_rows)
     metric_fields = [f for f in fields if f not in ("subset", "method", "scenes")]
     lines = [f"# Forecasting results: {test.source}, test split ({len(test)} scenes, {test.dt:g} s steps, "
              f"{test.n_past + 1} positions observed ({test.n_past * test.dt:g} s past), {test.n_future} predicted "
@@ -146,6 +164,13 @@ def _write_tables(out: Path, rows: list[dict], test, names, kinds, speeds: dict,
         lines += [f"## {subset} ({chosen[0]['scenes']} scenes)", "",
                   markdown_table([[r["method"], *(f"{r[m]:.3f}" for m in metric_fields if m in r)] for r in chosen],
                                  ["method", *metric_fields]), ""]
+    single_fields = ["minADE_1", "minFDE_1", "miss_rate_1"]
+    lines += [f"## the best single guess (K = 1 above: {single_guess})", ""]
+    for subset in dict.fromkeys(r["subset"] for r in single_rows):
+        chosen = [r for r in single_rows if r["subset"] == subset]
+        lines += [f"### {subset} ({chosen[0]['scenes']} scenes)", "",
+                  markdown_table([[r["method"], r["single_guess"], *(f"{r[m]:.3f}" for m in single_fields)]
+                                  for r in chosen], ["method", "single guess", *single_fields]), ""]
     mix = [[name, *(int(((test.scenario == s) & (kinds == m)).sum()) for m in range(len(names))),
             int((test.scenario == s).sum())] for s, name in enumerate(test.scenario_names)]
     lines += ["## manoeuvre mix of the test split", "",
@@ -154,5 +179,6 @@ def _write_tables(out: Path, rows: list[dict], test, names, kinds, speeds: dict,
               markdown_table([[k, f"{v:.0f}"] for k, v in speeds.items()], ["method", "scenes/s"]), "",
               "Runs: " + ", ".join(str(run_dir) for run_dir, *_ in loaded), ""]
     (out / "results.md").write_text("\n".join(lines))
-    write_json(out / "eval.json", {"rows": rows, "prediction_scenes_per_s": speeds,
+    write_json(out / "eval.json", {"rows": rows, "single_guess": single_guess, "single_guess_rows": single_rows,
+                                   "prediction_scenes_per_s": speeds,
                                    "runs": [str(d) for d, *_ in loaded]})

@@ -106,23 +106,27 @@ def expected_visitation(path, goal, start_cell, horizon: int):
 
 @partial(jax.jit, static_argnames=("horizon", "n_samples"))
 def sample_plans(key, path, goal, start_cell, horizon: int, n_samples: int):
-    """``n_samples`` plans from pi: cells [n, T + 1] (each plan's end cell repeated after it ends), end step [n]."""
+    """``n_samples`` plans from pi: cells [n, T + 1] (each plan's end cell repeated after it ends), end step [n],
+    and each plan's log-probability [n], ``sum_t log pi_t(a_t | s_t)`` over its moves and its END (the value
+    :func:`plan_log_likelihood` gives the same plan)."""
     q, v = soft_q_values(path, goal, horizon)
     size = goal.shape[0]
     log_policy = (q - v[:, None]).reshape(horizon + 1, N_ACTIONS, -1)  # [T + 1, 5, S]
     steps = jnp.array([size, -size, 1, -1, 0], jnp.int32)
 
     def step(carry, inputs):
-        cell, done, length = carry
+        cell, done, length, log_prob = carry
         t, k = inputs
         logits = log_policy[t][:, cell].T  # [n, 5]
         action = jax.random.categorical(k, logits, axis=-1)
+        taken = jnp.take_along_axis(logits, action[:, None], axis=-1)[:, 0]
+        log_prob = log_prob + jnp.where(done, 0.0, taken)
         ends = done | (action == END)
         nxt = jnp.where(ends, cell, cell + steps[action]).astype(jnp.int32)
-        return (nxt, ends, length + (~ends).astype(jnp.int32)), nxt
+        return (nxt, ends, length + (~ends).astype(jnp.int32), log_prob), nxt
 
     start = jnp.full(n_samples, start_cell, jnp.int32)
     keys = jax.random.split(key, horizon + 1)
-    (_, _, lengths), cells = jax.lax.scan(step, (start, jnp.zeros(n_samples, bool), jnp.zeros(n_samples, jnp.int32)),
-                                          (jnp.arange(horizon + 1), keys))
-    return jnp.concatenate([start[:, None], cells.T[:, :-1]], axis=1), lengths
+    carry = (start, jnp.zeros(n_samples, bool), jnp.zeros(n_samples, jnp.int32), jnp.zeros(n_samples, goal.dtype))
+    (_, _, lengths, log_probs), cells = jax.lax.scan(step, carry, (jnp.arange(horizon + 1), keys))
+    return jnp.concatenate([start[:, None], cells.T[:, :-1]], axis=1), lengths, log_probs
