@@ -216,3 +216,22 @@ def test_manoeuvre_names_fit_the_source():
     names, kinds = label_manoeuvres(SimpleNamespace(source="highway-env", past=past, future=future, dt=0.5))
     assert names == MANOEUVRES and names[kinds[0]] == "turn"
     assert subset_name(names) == "lane change / turn"
+
+
+def test_synthetic_crowds_are_seeded_readable_and_multimodal(tmp_path):
+    from acganirl.forecast.crowd import CrowdConfig, simulate_crowd, write_crowd
+
+    config = CrowdConfig("plaza", duration_s=90.0, arrivals_per_s=0.2)
+    rows = simulate_crowd(config, 3)
+    assert rows == simulate_crowd(config, 3) and rows != simulate_crowd(config, 4)
+    path = write_crowd(tmp_path / "plaza.txt", rows)
+    scenes = load_text_track_files(path, frame_step=10, **text_window(DataConfig(text=str(path), protocol="pedestrian",
+                                                                                  frame_step=10)))
+    kinds = np.bincount(walking_manoeuvres(scenes.future, scenes.past, scenes.dt), minlength=3)
+    assert (kinds > 0).all(), kinds  # walkers go straight, turn and stop
+    speed = np.linalg.norm(np.diff(scenes.future, axis=1), axis=-1) / scenes.dt
+    assert 1.0 < np.median(speed) < 1.6  # walking pace
+    lateral = scenes.future[:, -1, 1]  # target frame: y to the left
+    assert (lateral > 2.0).sum() > 5 and (lateral < -2.0).sum() > 5  # turns both ways
+    with pytest.raises(UserError, match="unknown crowd layout 'mall'"):
+        simulate_crowd(CrowdConfig("mall"), 0)

@@ -1,4 +1,4 @@
-"""``acganirl forecast make-data | train | eval``: the vehicle forecasting experiment (paper Sec. IV.B, Fig. 5)."""
+"""``acganirl forecast make-data | make-crowd | train | eval``: the vehicle forecasting experiment (paper Sec. IV.B, Fig. 5)."""
 
 from __future__ import annotations
 
@@ -35,6 +35,23 @@ def make_data(out: Path = DEFAULT_SCENE_FILE, seed: int = 0) -> None:
         mix = ", ".join(f"{m.replace('_', ' ')} {c}" for m, c in zip(MANOEUVRES, kinds))
         print(f"{name}: {len(scenes)} scenes ({mix})")
     print(f"wrote {out} ({Path(out).stat().st_size / 1e6:.1f} MB) in {time.perf_counter() - start:.0f} s")
+
+
+def make_crowd(out: Path = Path("data/crowd"), seed: int = 0, duration_s: float = 300.0) -> None:
+    """Simulate synthetic pedestrian crowds (a plaza with three exits per entrance, a two-way corridor) and write
+    them as ETH/UCY-format text in train/, val/ and test/ folders (read them with --data.text OUT
+    --data.protocol pedestrian --data.frame-step 10).
+
+    Args:
+        out: the folder to write train/, val/ and test/ into.
+        seed: seeds every recording; the same seed gives the same files.
+        duration_s: simulated seconds per recording.
+    """
+    from acganirl.forecast.crowd import make_crowd_splits
+
+    for split, files in make_crowd_splits(out, seed, duration_s).items():
+        print(f"{split}: {', '.join(f.name for f in files)}")
+    print(f"wrote {out}/train, val and test")
 
 
 def train(config: Annotated[ForecastConfig, tyro.conf.arg(name="")], run_dir: Path = Path("runs/forecast"), resume: bool = False) -> None:
@@ -83,7 +100,7 @@ def evaluate(run_dirs: Positional[tuple[Path, ...]], out: Path = Path("runs/fore
     print(f"wrote {out}/results.md, results.csv, single_guess.csv and figure5.png")
 
 
-COMMANDS = {"make-data": make_data, "train": train, "eval": evaluate}
+COMMANDS = {"make-data": make_data, "make-crowd": make_crowd, "train": train, "eval": evaluate}
 
 
 def main(argv: list[str]) -> None:

@@ -28,7 +28,7 @@ pedestrians) and ``figure5.png``.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Literal
 
@@ -50,11 +50,14 @@ from acganirl.shipped_data import DEFAULT_SCENE_FILE
 DEFAULT_EXTENTS = {
     "highway-env": (-30.0, 145.0, -40.0, 60.0),
     "nuscenes": (-10.0, 40.0, -25.0, 25.0),
-    "text": (-8.0, 17.0, -12.5, 12.5),
+    "text": (-4.0, 8.5, -6.25, 6.25),
 }
 """Grid extents (x_min, x_max, y_min, y_max) per source (README, "Vehicle forecasting"). highway-env: 6 s at
 highway speed (median 21 m/s) reaches up to 143 m ahead (99th percentile), intersection turns end up to 37 m to
-the side; 99.5% of the test futures end inside. nuScenes: P2T's 50 m x 50 m. Text: pedestrians, 1 m cells."""
+the side; 99.5% of the test futures end inside. nuScenes: P2T's 50 m x 50 m. Text: pedestrians, 0.5 m cells
+(``benchmarks/forecast_grid_extent.py`` on the synthetic crowds' training split: 99.2% of the 4.8 s futures end
+inside, median 12 moves; 1 m cells held every future but left 6 moves, 0.4 m cells over 10 m cut 3.7%). A run
+records the extent it used, so a changed default does not change a trained run's grid."""
 
 
 @dataclass(frozen=True)
@@ -203,6 +206,7 @@ def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=p
     splits = load_splits(config.data, config.seed)
     train, val = splits["train"], splits["val"]
     grid = grid_for(config, train)
+    config = replace(config, extent=grid.extent)  # the run keeps its grid when a source's default changes
     run = RunDir.open_existing(run_dir) if resume else RunDir.create(run_dir, to_dict(config))
     horizon = config.reward.horizon
     inputs = scene_inputs(train, grid)
