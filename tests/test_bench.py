@@ -412,6 +412,30 @@ def test_the_figures_band_is_a_bootstrap_interval_of_the_mean_within_the_runs_va
 COMMITTED = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "mujoco"
 
 
+def test_wall_seconds_to_the_expert_are_the_runs_clock_at_metric_one(tmp_path):
+    """The committed few-demo Hopper-v5 runs: each row's wall seconds to the expert is the run's clock at the
+    evaluation of that row's policy that gave its metric 1."""
+    results = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "few-demo-hopper-rec"
+    assert cli_main(["bench", "--suite-file", str(results / "few-demo-hopper-rec.json"), "--report-only",
+                     "--store", str(results / "store"), "--out", str(tmp_path / "out")]) == 0
+    rows = read_csv(tmp_path / "out" / "runs.csv")
+    checked = 0
+    for row in rows:
+        metrics = read_csv(Path(row["run_dir"]) / "metrics.csv")
+        phase = "irl" if row["row"] == "ac-gan-irl" else "generator"
+        if row["interactions_to_expert"] == "":
+            assert row["wall_s_to_expert"] == ""
+            continue
+        reached = int(row["interactions_to_expert"])
+        at = next(m for m in metrics if m["phase"] == phase and int(m["interactions"]) == reached)
+        earlier = [float(m["eval_return_mean"]) for m in metrics if m["phase"] == phase and int(m["interactions"]) < reached]
+        assert float(at["eval_return_mean"]) >= float(row["expert_return"]) > max(earlier, default=-math.inf)
+        assert float(row["wall_s_to_expert"]) == float(at["wall_time_s"]) < float(row["wall_time_s"])
+        checked += 1
+    assert checked >= 3  # pi_k on seeds 0 and 1, the generator on seed 0
+    assert "wall s to expert" in (tmp_path / "out" / "report.md").read_text()
+
+
 def test_the_report_of_committed_runs_is_rebuilt_from_their_summaries(tmp_path, capsys):
     """The quick tier's report test: the committed Hopper-v5 runs (80,000 interactions, 3 seeds, four
     algorithms) reused by config key and reported, with metric 1 as their summary.json files give it."""
@@ -434,6 +458,9 @@ def test_the_report_of_committed_runs_is_rebuilt_from_their_summaries(tmp_path, 
         assert int(row["interactions_to_expert"]) == summary["policy"]["interactions_to_expert"]
         assert float(row["final_return"]) == summary["policy"]["final_return"]
         reached.append(summary["policy"]["interactions_to_expert"])
+        assert row["wall_s_to_expert"] == ""  # these metrics.csv files predate the run's clock column
+    bc = [r for r in rows if r["row"] == "bc"]
+    assert all((r["wall_s_to_expert"] == "") != (r["reached"] == "True") for r in bc)  # BC: its whole run
     mean, spread = sum(reached) / 3, math.sqrt(sum((x - sum(reached) / 3) ** 2 for x in reached) / 3)
     line = next(l for l in (tmp_path / "out" / "report.md").read_text().splitlines() if l.startswith("| ac-gan-irl "))
     assert f"{mean:.0f} +- {spread:.0f}" in line and "3/3" in line

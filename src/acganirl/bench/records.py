@@ -23,7 +23,8 @@ from acganirl.run_files import BENCH_ERROR, LOSSES, METRICS, SUMMARY
 from acganirl.summary import RunSummary
 
 RUN_FIELDS = ["env", "setting", "row", "algo", "seed", "status", "error", "attempts", "budget", "expert_return",
-              "reached", "interactions_to_expert", "interactions_to_expert_irl_phase", "metric1", "metric1_irl_phase",
+              "reached", "interactions_to_expert", "wall_s_to_expert", "interactions_to_expert_irl_phase", "metric1",
+              "metric1_irl_phase",
               "final_return", "best_return", "interactions_total", "interactions_generator", "interactions_virtual",
               "interactions_irl", "wall_time_s", "attempts_wall_time_s", "peak_rss_mb", "key", "run_dir"]
 ID_FIELDS = ["env", "setting", "row", "algo", "seed", "key"]
@@ -102,8 +103,24 @@ def run_rows(outcomes: list[Outcome]) -> list[dict]:
                    "attempts_wall_time_s": sum(walls) if walls else "", "peak_rss_mb": max(peaks) if peaks else ""}
             if o.summary is not None:
                 out.update(summary_cells(o.summary, row))
+                out["wall_s_to_expert"] = wall_to_expert(o, row)
             rows.append(out)
     return rows
+
+
+def wall_to_expert(outcome: Outcome, row: str) -> float | str:
+    """Seconds of the run's wall clock (every phase and evaluation before it, from ``metrics.csv``) at the
+    evaluation that gave the row its metric 1; BC, which needs no interactions, takes its whole run. ``""``
+    where the row never reached the expert or the run's ``metrics.csv`` predates the wall-clock column."""
+    _, key = aggregate.row_source(row)
+    reached = getattr(outcome.summary, key).interactions_to_expert
+    if reached is None:
+        return ""
+    if not algorithm(outcome.spec.algo).interacts:
+        return outcome.summary.wall_time_s
+    phase = phase_of(row)
+    first = next((r for r in outcome.evaluations if r["phase"] == phase and float(r["interactions"]) >= reached), None)
+    return float(first["wall_time_s"]) if first is not None and first.get("wall_time_s") not in ("", None) else ""
 
 
 def summary_cells(summary: RunSummary, row: str) -> dict:

@@ -309,11 +309,14 @@ def runs_section(runs: list[dict], out: Path) -> str:
         else:
             m1, final = r["status"], "-"
         wall = f"{r['wall_time_s']:.0f}" if r.get("wall_time_s") not in ("", None) else "-"
+        to_expert = f"{r['wall_s_to_expert']:.0f}" if r.get("wall_s_to_expert") not in ("", None) else "-"
         peak = f"{r['peak_rss_mb']:.0f}" if r["peak_rss_mb"] != "" else "-"
-        rows.append([r["env"], r["setting"], r["row"], r["seed"], m1, final, wall, peak, r["attempts"],
+        rows.append([r["env"], r["setting"], r["row"], r["seed"], m1, to_expert, final, wall, peak, r["attempts"],
                      f"runs/{Path(r['run_dir']).name}"])
     return "\n".join(["## Every run", "", "`runs.csv` has these and more columns; wall time is the run's own "
-                      "(all its attempts); peak memory is the largest resident set of an attempt's process "
-                      "(\"-\": made outside bench).", "",
-                      markdown_table(rows, ["env", "setting", "row", "seed", "metric 1", "final return", "wall s",
-                                            "peak MB", "attempts", "run directory"])])
+                      "(all its attempts); wall s to expert is the run's clock, every phase and evaluation before "
+                      "it included, at the evaluation that gave metric 1 (BC: its whole run; \"-\": not reached); "
+                      "peak memory is the largest resident set of an attempt's process (\"-\": made outside "
+                      "bench).", "",
+                      markdown_table(rows, ["env", "setting", "row", "seed", "metric 1", "wall s to expert",
+                                            "final return", "wall s", "peak MB", "attempts", "run directory"])])
