@@ -22,6 +22,7 @@ K = 1, the best single guess, is one of :data:`SINGLE_GUESSES`:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import jax
 import jax.numpy as jnp
@@ -86,9 +87,9 @@ class Forecast:
     goal_maps: np.ndarray
 
 
-def make_predictor(reward_net: SceneReward, reward_params, decoder_net: TrajectoryDecoder, decoder_params, grid,
-                   horizon: int, n_samples: int, ks: tuple[int, ...], single_guess: str = SINGLE_GUESS):
-    """One scene's prediction, (key, inputs [G, G, C], history [D], cv [F, 2]) ->
+def make_predictor(reward_net: SceneReward, decoder_net: TrajectoryDecoder, grid, horizon: int, n_samples: int,
+                   ks: tuple[int, ...], single_guess: str = SINGLE_GUESS):
+    """One scene's prediction, (reward params, decoder params, key, inputs [G, G, C], history [D], cv [F, 2]) ->
     ({K: trajectories [K, F, 2]}, {single guess: [F, 2]}, goal cells [n_samples], path map [G, G],
     goal map [G, G]); vmap over scenes."""
     check_single_guess(single_guess)
@@ -97,7 +98,7 @@ def make_predictor(reward_net: SceneReward, reward_params, decoder_net: Trajecto
     n_future = decoder_net.n_future
     cluster_counts = sorted(set(ks) - {1} | {MODE_CLUSTERS})
 
-    def one(key, inputs, history, cv):
+    def one(reward_params, decoder_params, key, inputs, history, cv):
         path, goal = reward_net.apply(reward_params, inputs)
         cells, lengths, log_probs = sample_plans(key, path, goal, start, horizon, n_samples)
         polylines = jax.vmap(plan_polyline, in_axes=(None, 0, 0))(centres, cells, lengths)
@@ -112,6 +113,16 @@ def make_predictor(reward_net: SceneReward, reward_params, decoder_net: Trajecto
     return one
 
 
+@lru_cache(maxsize=8)
+def compiled_predictor(reward_config, decoder_config, n_future: int, grid, horizon: int, n_samples: int,
+                       ks: tuple[int, ...], single_guess: str):
+    """The jitted, scene-vmapped predictor of these settings, made once per process: parameters are its
+    arguments, not constants, so another run's parameters (or a second call) reuse the compiled program."""
+    one = make_predictor(SceneReward(reward_config.widths, reward_config.kernel),
+                         TrajectoryDecoder(n_future, decoder_config.hidden), grid, horizon, n_samples, ks, single_guess)
+    return jax.jit(jax.vmap(one, in_axes=(None, None, 0, 0, 0, 0)))
+
+
 def check_single_guess(name: str) -> str:
     if name not in SINGLE_GUESSES:
         raise UserError(f"unknown single guess {name!r}: use {', '.join(SINGLE_GUESSES)}")
@@ -121,20 +132,24 @@ def check_single_guess(name: str) -> str:
 def predict(scenes, inputs, reward_config, reward_params, decoder_config, decoder_params, grid, horizon: int,
             n_samples: int = 200, ks: tuple[int, ...] = (1, 5, 10), seed: int = 0, batch: int = 32,
             single_guess: str = SINGLE_GUESS) -> Forecast:
-    """K trajectories per scene for each K in ``ks``, every single guess, the sampled goal cells and the maps."""
+    """K trajectories per scene for each K in ``ks``, every single guess, the sampled goal cells and the maps.
+
+    Scenes go ``batch`` at a time (the last batch padded with copies of its first scene, whose predictions
+    are dropped), so one compiled program serves every batch."""
     n_future = scenes.n_future
-    one = make_predictor(SceneReward(reward_config.widths, reward_config.kernel), reward_params,
-                         TrajectoryDecoder(n_future, decoder_config.hidden), decoder_params, grid, horizon,
-                         n_samples, ks, single_guess)
-    batched = jax.jit(jax.vmap(one))
+    batched = compiled_predictor(reward_config, decoder_config, n_future, grid, horizon, n_samples, tuple(ks),
+                                 check_single_guess(single_guess))
     history = history_features(scenes.past, scenes.dt)
     cv = constant_velocity(scenes.past, scenes.dt, n_future).astype(np.float32)
     keys = jax.random.split(jax.random.PRNGKey(seed), len(scenes))
+    inputs = np.asarray(inputs, np.float32)
     parts = []
     for i in range(0, len(scenes), batch):
-        s = slice(i, i + batch)
-        parts.append(jax.device_get(batched(keys[s], jnp.asarray(inputs[s]), jnp.asarray(history[s]),
-                                            jnp.asarray(cv[s]))))
+        index = np.arange(i, i + batch)
+        index = np.where(index < len(scenes), index, i)
+        chunk = jax.device_get(batched(reward_params, decoder_params, keys[index], inputs[index], history[index],
+                                       cv[index]))
+        parts.append(jax.tree.map(lambda x: x[: min(batch, len(scenes) - i)], chunk))
     out, single, goals, paths, goal_maps = (jax.tree.map(lambda *xs: np.concatenate(xs), *field)
                                             for field in zip(*parts))
     return Forecast(out, single, goals, paths, goal_maps)
