@@ -1,6 +1,6 @@
 """Choose a text source's planning grid by measurement: the share of futures that end inside, and plan lengths.
 
-For each candidate extent (25 x 25 cells), on the scenes of a trajectory folder cut with the
+For each candidate grid (extent and cells per side), on the scenes of a trajectory folder cut with the
 pedestrian protocol: the share of futures whose last position is inside the grid, and the
 median and 90th percentile of the expert paths' moves. A grid too small cuts futures; one too
 coarse leaves the planner two or three moves to plan. Writes a CSV and a Markdown table.
@@ -22,9 +22,10 @@ from acganirl.forecast.text_tracks import load_text_track_files
 from acganirl.tables import markdown_table
 
 CANDIDATES = {
-    "1 m cells (25 m)": (-8.0, 17.0, -12.5, 12.5),
-    "0.5 m cells (12.5 m)": (-4.0, 8.5, -6.25, 6.25),
-    "0.4 m cells (10 m)": (-2.0, 8.0, -5.0, 5.0),
+    "25 x 25, 1 m cells": ((-8.0, 17.0, -12.5, 12.5), 25),
+    "13 x 13, 1 m cells": ((-4.0, 9.0, -6.5, 6.5), 13),
+    "25 x 25, 0.5 m cells": ((-4.0, 8.5, -6.25, 6.25), 25),
+    "25 x 25, 0.4 m cells": ((-2.0, 8.0, -5.0, 5.0), 25),
 }
 
 
@@ -38,8 +39,8 @@ def main() -> None:
     scenes = load_text_track_files(args.text, frame_step=args.frame_step, **window)
     speed = np.linalg.norm(scenes.future[:, -1], axis=-1) / (scenes.n_future * scenes.dt)
     rows = []
-    for name, extent in CANDIDATES.items():
-        grid = GridSpec(extent, 25)
+    for name, (extent, size) in CANDIDATES.items():
+        grid = GridSpec(extent, size)
         moves = np.array([len(expert_path(grid, future)) - 1 for future in scenes.future])
         rows.append({"grid": name, "extent": " ".join(f"{v:g}" for v in extent),
                      "cell_m": grid.cell_size[0], "futures_inside": futures_inside(grid, scenes.future),

@@ -277,8 +277,8 @@ def test_forecast_commands_end_to_end(tmp_path, tiny_scene_file, capsys):
     run = tmp_path / "run"
     assert main(["forecast", "train", "--run-dir", str(run), "--data.scenes", str(tiny_scene_file), *FORECAST_TINY]) == 0
     assert (run / "training.csv").is_file()
-    recorded = json.loads((run / "config.json").read_text())["extent"]
-    assert tuple(recorded) == DEFAULT_EXTENTS["highway-env"]  # the grid it used, not "the source's default"
+    recorded = json.loads((run / "config.json").read_text())
+    assert (tuple(recorded["extent"]), recorded["grid_size"]) == (DEFAULT_EXTENTS["highway-env"], 25)  # as used
     out = tmp_path / "eval"
     assert main(["forecast", "eval", str(run), "--out", str(out), "--samples", "20"]) == 0
     table = (out / "results.md").read_text()

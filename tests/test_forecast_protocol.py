@@ -218,6 +218,15 @@ def test_manoeuvre_names_fit_the_source():
     assert subset_name(names) == "lane change / turn"
 
 
+def test_pedestrian_grid_is_13_cells_of_one_metre_unless_told(tmp_path):
+    from acganirl.forecast.experiment import grid_for
+
+    scenes = load_text_track_files(hand_file(tmp_path / "hand.txt"), frame_step=10, dt=0.4, n_past=7, n_future=12)
+    grid = grid_for(ForecastConfig(), scenes)
+    assert (grid.size, grid.cell_size, grid.extent) == (13, (1.0, 1.0), (-4.0, 9.0, -6.5, 6.5))
+    assert grid_for(ForecastConfig(grid_size=26), scenes).cell_size == (0.5, 0.5)
+
+
 def test_synthetic_crowds_are_seeded_readable_and_multimodal(tmp_path):
     from acganirl.forecast.crowd import CrowdConfig, simulate_crowd, write_crowd
 

@@ -23,8 +23,8 @@ import numpy as np
 from acganirl.errors import UserError
 from acganirl.forecast.features import scene_inputs
 from acganirl.forecast.figure import plot_figure5
-from acganirl.forecast.metrics import (constant_velocity_forecast, ctrv_forecast, forecast_metrics,
-                                       label_manoeuvres, offroad_rate, subset_name)
+from acganirl.forecast.metrics import (PEDESTRIAN_SOURCES, constant_velocity_forecast, ctrv_forecast,
+                                       forecast_metrics, label_manoeuvres, offroad_rate, subset_name)
 from acganirl.forecast.predict import SINGLE_GUESS, check_single_guess, predict
 from acganirl.rundir import write_json
 from acganirl.tables import markdown_table
@@ -116,11 +116,16 @@ def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=
     return rows
 
 
+FIGURE_MOVE_M = {"vehicles": 15.0, "pedestrians": 3.0}
+
+
 def figure_scenes(test, kinds, n: int = FIGURE_SCENES) -> list[int]:
-    """One test scene per scenario, up to ``n``: the first whose target moves at least 15 m with a lane change
-    or turn, else the first that moves 15 m, else the first."""
+    """One test scene per scenario, up to ``n``: the first whose target moves at least :data:`FIGURE_MOVE_M`
+    (15 m for vehicles, 3 m for pedestrians) with a manoeuvre other than straight, else the first that moves
+    that far, else the first."""
     chosen = []
-    moves = np.linalg.norm(test.future[:, -1], axis=-1) >= 15.0
+    agents = "pedestrians" if test.source in PEDESTRIAN_SOURCES else "vehicles"
+    moves = np.linalg.norm(test.future[:, -1], axis=-1) >= FIGURE_MOVE_M[agents]
     for s in range(len(test.scenario_names)):
         candidates = np.flatnonzero(test.scenario == s)
         if len(candidates) == 0:

@@ -50,14 +50,18 @@ from acganirl.shipped_data import DEFAULT_SCENE_FILE
 DEFAULT_EXTENTS = {
     "highway-env": (-30.0, 145.0, -40.0, 60.0),
     "nuscenes": (-10.0, 40.0, -25.0, 25.0),
-    "text": (-4.0, 8.5, -6.25, 6.25),
+    "text": (-4.0, 9.0, -6.5, 6.5),
 }
 """Grid extents (x_min, x_max, y_min, y_max) per source (README, "Vehicle forecasting"). highway-env: 6 s at
 highway speed (median 21 m/s) reaches up to 143 m ahead (99th percentile), intersection turns end up to 37 m to
-the side; 99.5% of the test futures end inside. nuScenes: P2T's 50 m x 50 m. Text: pedestrians, 0.5 m cells
-(``benchmarks/forecast_grid_extent.py`` on the synthetic crowds' training split: 99.2% of the 4.8 s futures end
-inside, median 12 moves; 1 m cells held every future but left 6 moves, 0.4 m cells over 10 m cut 3.7%). A run
-records the extent it used, so a changed default does not change a trained run's grid."""
+the side; 99.5% of the test futures end inside. nuScenes: P2T's 50 m x 50 m. Text (pedestrians): 13 m x 13 m
+of 1 m cells (:data:`DEFAULT_GRID_SIZES`), measured on the synthetic crowds (BENCHMARKS.md, "Pedestrian
+forecasting"): 99.5% of the 4.8 s futures end inside; against 25 x 25 cells of 1 m it had the same validation
+NLL (4.70 and 4.72 after 12 epochs) and minADE_5 (0.42), minADE_1 0.68 against 0.67, and trained 5.3x faster;
+25 x 25 cells of 0.5 m did no better (0.71 and 0.42). A run records the grid it used, so a changed default does
+not change a trained run's grid."""
+DEFAULT_GRID_SIZES = {"highway-env": 25, "nuscenes": 25, "text": 13}
+"""Cells per side per source: P2T's 25, and 13 for pedestrians (:data:`DEFAULT_EXTENTS`)."""
 
 
 @dataclass(frozen=True)
@@ -98,8 +102,9 @@ class ForecastConfig:
     data: DataConfig = field(default_factory=DataConfig)
     extent: tuple[float, float, float, float] | None = None
     """Grid extent in the target frame; default: the source's (:data:`DEFAULT_EXTENTS`)."""
-    grid_size: int = 25
-    """Cells per side of the planning grid (P2T's 25)."""
+    grid_size: int | None = None
+    """Cells per side of the planning grid; default: the source's (:data:`DEFAULT_GRID_SIZES`: 25, P2T's, for
+    vehicles; 13 for pedestrians). Set it with ``--extent`` to keep the cells the size you want."""
     reward: RewardTrainConfig = field(default_factory=RewardTrainConfig)
     decoder: DecoderConfig = field(default_factory=DecoderConfig)
     virtual: bool = False
@@ -197,7 +202,8 @@ def grid_for(config: ForecastConfig, scenes: SceneSet) -> GridSpec:
     extent = config.extent or DEFAULT_EXTENTS.get(scenes.source)
     if extent is None:
         raise UserError(f"no default grid extent for source {scenes.source!r}: pass --extent X_MIN X_MAX Y_MIN Y_MAX")
-    return GridSpec(tuple(float(v) for v in extent), config.grid_size)
+    size = config.grid_size or DEFAULT_GRID_SIZES.get(scenes.source, 25)
+    return GridSpec(tuple(float(v) for v in extent), size)
 
 
 def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=print) -> dict:
@@ -206,7 +212,7 @@ def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=p
     splits = load_splits(config.data, config.seed)
     train, val = splits["train"], splits["val"]
     grid = grid_for(config, train)
-    config = replace(config, extent=grid.extent)  # the run keeps its grid when a source's default changes
+    config = replace(config, extent=grid.extent, grid_size=grid.size)  # kept when a source's default changes
     run = RunDir.open_existing(run_dir) if resume else RunDir.create(run_dir, to_dict(config))
     horizon = config.reward.horizon
     inputs = scene_inputs(train, grid)
