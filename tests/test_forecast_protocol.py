@@ -244,3 +244,21 @@ def test_synthetic_crowds_are_seeded_readable_and_multimodal(tmp_path):
     assert (lateral > 2.0).sum() > 5 and (lateral < -2.0).sum() > 5  # turns both ways
     with pytest.raises(UserError, match="unknown crowd layout 'mall'"):
         simulate_crowd(CrowdConfig("mall"), 0)
+
+
+def test_dropped_input_groups_are_zero_and_the_rest_unchanged(tmp_path):
+    from acganirl.forecast.experiment import grid_for
+    from acganirl.forecast.features import channel_names, scene_inputs
+
+    scenes = load_text_track_files(hand_file(tmp_path / "hand.txt"), frame_step=10, dt=0.4, n_past=7, n_future=12)
+    grid = grid_for(ForecastConfig(), scenes)
+    full = scene_inputs(scenes, grid)
+    dropped = scene_inputs(scenes, grid, ("neighbours", "history"))
+    names = channel_names(scenes)
+    gone = [names.index(c) for c in ("others_now", "others_past", "target_past")]
+    assert all(full[..., i].any() for i in gone)  # the hand file's walkers have neighbours and a past
+    assert not dropped[..., gone].any()
+    kept = [i for i in range(len(names)) if i not in gone]
+    np.testing.assert_array_equal(dropped[..., kept], full[..., kept])
+    with pytest.raises(UserError, match="unknown input group"):
+        scene_inputs(scenes, grid, ("map",))

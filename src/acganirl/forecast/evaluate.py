@@ -81,10 +81,11 @@ def evaluate_runs(run_dirs, out: Path, n_samples: int = 200, seed: int = 0, log=
                "CTRV": {k: ctrv_forecast(test.past, test.dt, test.n_future) for k in ks}}
     speeds, figure, singles = {}, None, {}
     for run_dir, config, splits, grid, reward_params, decoder_params in loaded:
-        name = "model + virtual" if config.virtual else "model"
+        name = ("model + virtual" if config.virtual else "model") + (
+            f" without {', '.join(config.drop_inputs)}" if config.drop_inputs else "")
         if name in methods:
             name = f"{name} ({run_dir.name})"
-        inputs = scene_inputs(test, grid)
+        inputs = scene_inputs(test, grid, config.drop_inputs)
         forecast = predict(test, inputs, config.reward, reward_params, config.decoder, decoder_params, grid,
                            config.reward.horizon, n_samples, ks, seed, single_guess=single_guess)
         predictions, goal_maps = forecast.by_k, forecast.goal_maps

@@ -107,6 +107,9 @@ class ForecastConfig:
     vehicles; 13 for pedestrians). Set it with ``--extent`` to keep the cells the size you want."""
     reward: RewardTrainConfig = field(default_factory=RewardTrainConfig)
     decoder: DecoderConfig = field(default_factory=DecoderConfig)
+    drop_inputs: tuple[str, ...] = ()
+    """Ablation: input groups the encoder sees as zeros (``neighbours``, ``history``, ``raster``,
+    ``constant_velocity``, ``position``, ``motion``; :data:`~.features.INPUT_GROUPS`), in training and in eval."""
     virtual: bool = False
     """Add the AC generator's virtual expert plans (:mod:`.virtual`) to the reward's training set."""
     generator: VirtualConfig = field(default_factory=VirtualConfig)
@@ -215,7 +218,7 @@ def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=p
     config = replace(config, extent=grid.extent, grid_size=grid.size)  # kept when a source's default changes
     run = RunDir.open_existing(run_dir) if resume else RunDir.create(run_dir, to_dict(config))
     horizon = config.reward.horizon
-    inputs = scene_inputs(train, grid)
+    inputs = scene_inputs(train, grid, config.drop_inputs)
     cells, actions, lengths = padded_expert_paths(grid, train.future, horizon)
     raw_lengths = np.array([len(expert_path(grid, f)) - 1 for f in train.future])
     plans_cells, plans_actions = cells[:, None], actions[:, None]
@@ -237,7 +240,7 @@ def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=p
         plans_actions = np.stack([actions, v_actions], 1)
         weights = np.concatenate([weights, np.full((len(train), 1), config.reward.virtual_weight, np.float32)], 1)
         generator["virtual_mean_moves"] = float(v_lengths.mean())
-    val_inputs = scene_inputs(val, grid)
+    val_inputs = scene_inputs(val, grid, config.drop_inputs)
     val_cells, val_actions, _ = padded_expert_paths(grid, val.future, horizon)
     params, history = train_reward(inputs, plans_cells, plans_actions, config.reward, weights=weights,
                                    validation=(val_inputs, val_cells[:, None], val_actions[:, None]), log=log, run=run,

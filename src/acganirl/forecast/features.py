@@ -22,11 +22,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from acganirl.errors import UserError
 from acganirl.forecast.grid import GridSpec
 from acganirl.forecast.scenes import SceneSet
 
 CHANNELS = ("others_now", "others_past", "target_past", "constant_velocity", "x", "y", "speed", "acceleration",
             "yaw_rate")
+INPUT_GROUPS = {"raster": (), "neighbours": ("others_now", "others_past"), "history": ("target_past",),
+                "constant_velocity": ("constant_velocity",), "position": ("x", "y"),
+                "motion": ("speed", "acceleration", "yaw_rate")}
+"""Groups of channels an ablation can zero (``ForecastConfig.drop_inputs``); ``raster`` is every raster layer."""
 MOTION_SCALES = np.array([20.0, 5.0, 0.5])
 SUBSAMPLES = 3
 
@@ -79,8 +84,12 @@ def raster_cells(scenes: SceneSet, grid: GridSpec) -> np.ndarray:
     return (values * inside).mean(-1).transpose(0, 2, 3, 1)
 
 
-def scene_inputs(scenes: SceneSet, grid: GridSpec) -> np.ndarray:
-    """[N, G, G, C] float32 encoder inputs (module docstring)."""
+def scene_inputs(scenes: SceneSet, grid: GridSpec, drop: tuple[str, ...] = ()) -> np.ndarray:
+    """[N, G, G, C] float32 encoder inputs (module docstring); the channels of the :data:`INPUT_GROUPS` named in
+    ``drop`` are zero (an ablation: the encoder keeps its shape, the inputs carry nothing)."""
+    unknown = [g for g in drop if g not in INPUT_GROUPS]
+    if unknown:
+        raise UserError(f"unknown input group(s) {', '.join(map(repr, unknown))}: use {', '.join(INPUT_GROUPS)}")
     n, g = len(scenes), grid.size
     others = scenes.others
     motion = motion_features(scenes.past, scenes.dt) / MOTION_SCALES
@@ -95,7 +104,13 @@ def scene_inputs(scenes: SceneSet, grid: GridSpec) -> np.ndarray:
     ]
     stacked = np.stack(layers, -1)
     broadcast = np.broadcast_to(motion[:, None, None, :], (n, g, g, 3))
-    return np.concatenate([raster_cells(scenes, grid), stacked, centres, broadcast], -1).astype(np.float32)
+    inputs = np.concatenate([raster_cells(scenes, grid), stacked, centres, broadcast], -1).astype(np.float32)
+    names = channel_names(scenes)
+    for group in drop:
+        for i, name in enumerate(names):
+            if name in INPUT_GROUPS[group] or (group == "raster" and name in scenes.raster_channels):
+                inputs[..., i] = 0.0
+    return inputs
 
 
 def channel_names(scenes: SceneSet) -> tuple[str, ...]:
