@@ -84,12 +84,18 @@ def raster_cells(scenes: SceneSet, grid: GridSpec) -> np.ndarray:
     return (values * inside).mean(-1).transpose(0, 2, 3, 1)
 
 
-def scene_inputs(scenes: SceneSet, grid: GridSpec, drop: tuple[str, ...] = ()) -> np.ndarray:
-    """[N, G, G, C] float32 encoder inputs (module docstring); the channels of the :data:`INPUT_GROUPS` named in
-    ``drop`` are zero (an ablation: the encoder keeps its shape, the inputs carry nothing)."""
+def check_input_groups(drop) -> tuple[str, ...]:
+    """``drop`` unless it names a group :data:`INPUT_GROUPS` lacks (a :class:`UserError` naming it)."""
     unknown = [g for g in drop if g not in INPUT_GROUPS]
     if unknown:
         raise UserError(f"unknown input group(s) {', '.join(map(repr, unknown))}: use {', '.join(INPUT_GROUPS)}")
+    return tuple(drop)
+
+
+def scene_inputs(scenes: SceneSet, grid: GridSpec, drop: tuple[str, ...] = ()) -> np.ndarray:
+    """[N, G, G, C] float32 encoder inputs (module docstring); the channels of the :data:`INPUT_GROUPS` named in
+    ``drop`` are zero (an ablation: the encoder keeps its shape, the inputs carry nothing)."""
+    check_input_groups(drop)
     n, g = len(scenes), grid.size
     others = scenes.others
     motion = motion_features(scenes.past, scenes.dt) / MOTION_SCALES
