@@ -5,7 +5,8 @@ pedestrian protocol: the share of futures whose last position is inside the grid
 median and 90th percentile of the expert paths' moves. A grid too small cuts futures; one too
 coarse leaves the planner two or three moves to plan. Writes a CSV and a Markdown table.
 
-    python benchmarks/forecast_grid_extent.py --text data/crowd/train --out benchmarks/results/forecast/crowd-grid-extent
+    python benchmarks/forecast_grid_extent.py --text data/crowd/train \
+        --out benchmarks/results/forecast/crowd-grid-extent
 """
 
 from __future__ import annotations

@@ -428,7 +428,8 @@ def test_wall_seconds_to_the_expert_are_the_runs_clock_at_metric_one(tmp_path):
             continue
         reached = int(row["interactions_to_expert"])
         at = next(m for m in metrics if m["phase"] == phase and int(m["interactions"]) == reached)
-        earlier = [float(m["eval_return_mean"]) for m in metrics if m["phase"] == phase and int(m["interactions"]) < reached]
+        earlier = [float(m["eval_return_mean"]) for m in metrics
+                   if m["phase"] == phase and int(m["interactions"]) < reached]
         assert float(at["eval_return_mean"]) >= float(row["expert_return"]) > max(earlier, default=-math.inf)
         assert float(row["wall_s_to_expert"]) == float(at["wall_time_s"]) < float(row["wall_time_s"])
         checked += 1

@@ -114,7 +114,8 @@ def test_sampled_plans_match_the_expected_end_distribution():
 def test_sampled_plans_carry_their_log_likelihood():
     path = jax.random.normal(jax.random.PRNGKey(4), (10, 10)) - 0.5
     goal = jax.random.normal(jax.random.PRNGKey(5), (10, 10))
-    cells, lengths, log_probs = map(np.asarray, sample_plans(jax.random.PRNGKey(6), path, goal, GRID.start_cell, 12, 64))
+    sampled = sample_plans(jax.random.PRNGKey(6), path, goal, GRID.start_cell, 12, 64)
+    cells, lengths, log_probs = map(np.asarray, sampled)
     paths = [c[: n + 1] for c, n in zip(cells, lengths)]
     padded, actions, _ = padded_plans(paths, [path_actions(GRID, p) for p in paths], 12)
     np.testing.assert_array_equal(padded, cells)

@@ -264,5 +264,6 @@ def test_dropped_input_groups_are_zero_and_the_rest_unchanged(tmp_path):
         scene_inputs(scenes, grid, ("map",))
     from acganirl.forecast.experiment import train_run
     with pytest.raises(UserError, match="unknown input group"):
-        train_run(ForecastConfig(data=DataConfig(text=str(tmp_path / "hand.txt")), drop_inputs=("map",)), tmp_path / "run")
+        config = ForecastConfig(data=DataConfig(text=str(tmp_path / "hand.txt")), drop_inputs=("map",))
+        train_run(config, tmp_path / "run")
     assert not (tmp_path / "run").exists()  # refused before anything is written

@@ -174,9 +174,10 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
                 pending.remove(level)
             else:
                 r = demos.returns
-                print(f"{env_id} at {row['interactions']:,} interactions: the evaluation ({row['eval_return_mean']:.1f}) "
-                      f"passed the pre-check for {level.set_name(env_id)}, the {len(r)} recorded episodes did not "
-                      f"(mean {r.mean():.1f}, {r.min():.1f} to {r.max():.1f}; the rule: {level.describe()}): training on", flush=True)
+                print(f"{env_id} at {row['interactions']:,} interactions: the evaluation "
+                      f"({row['eval_return_mean']:.1f}) passed the pre-check for {level.set_name(env_id)}, the "
+                      f"{len(r)} recorded episodes did not (mean {r.mean():.1f}, {r.min():.1f} to {r.max():.1f}; "
+                      f"the rule: {level.describe()}): training on", flush=True)
         return not pending
 
     if resume:

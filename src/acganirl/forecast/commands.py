@@ -1,4 +1,4 @@
-"""``acganirl forecast make-data | make-crowd | train | eval``: the vehicle forecasting experiment (paper Sec. IV.B, Fig. 5)."""
+"""``acganirl forecast make-data | make-crowd | train | eval``: trajectory forecasting (paper Sec. IV.B, Fig. 5)."""
 
 from __future__ import annotations
 

@@ -58,7 +58,7 @@ the side; 99.5% of the test futures end inside. nuScenes: P2T's 50 m x 50 m. Tex
 of 1 m cells (:data:`DEFAULT_GRID_SIZES`), measured on the synthetic crowds (BENCHMARKS.md, "Pedestrian
 forecasting"): 99.5% of the 4.8 s futures end inside; against 25 x 25 cells of 1 m it had the same validation
 NLL (4.70 and 4.72 after 12 epochs) and minADE_5 (0.42), minADE_1 0.68 against 0.67, and trained 5.3x faster;
-25 x 25 cells of 0.5 m did no better (0.71 and 0.42). A run records the grid it used, so a changed default does
+25 x 25 cells of 0.5 m did no better (0.70 and 0.42). A run records the grid it used, so a changed default does
 not change a trained run's grid."""
 DEFAULT_GRID_SIZES = {"highway-env": 25, "nuscenes": 25, "text": 13}
 """Cells per side per source: P2T's 25, and 13 for pedestrians (:data:`DEFAULT_EXTENTS`)."""
