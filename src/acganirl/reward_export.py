@@ -25,7 +25,7 @@ from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet
 from acganirl.pairs import PairScaler
-from acganirl.run_files import CONFIG, REWARD
+from acganirl.run_files import CHECKPOINT, CONFIG, REWARD
 
 
 def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
@@ -129,14 +129,22 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     Its settings are ``config``, else pi_k's in the run's ``config.json`` (the backbone, layout and
     policy average that learned on this reward during the run), else DDPG's defaults with 2,000
     random steps (a bare reward file). Nothing of the run's policy is copied: the actor and critic
-    start from the new seed's initialisation.
+    start from the new seed's initialisation. A retrain stopped before its budget resumes from its
+    checkpoint in ``out`` (``steps`` above its budget extends it).
     """
     from acganirl.rl.learner import Learner
 
     reward = load_reward(find_reward(run_dir))
     base = config or run_policy_config(run_dir) or TrainConfig(learning_starts=2_000)
     cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
-    out = out or Path(run_dir) / f"retrain-s{seed}"
-    learner = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
+    out = Path(out or Path(run_dir) / f"retrain-s{seed}")
+    if (out / CHECKPOINT).is_file():  # a stopped retrain goes on from its checkpoint; a larger budget extends it
+        learner = Learner.resume(str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
+        if learner.config.seed != seed or learner.config.env_id != reward.env_id:
+            raise UserError(f"{out} is a retrain of {learner.config.env_id} with seed {learner.config.seed}, "
+                            f"not {reward.env_id} with seed {seed}: choose another --out")
+        learner.extend(max(steps, learner.config.total_steps))
+    else:
+        learner = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
     return learner, learner.run()
 
