@@ -92,6 +92,9 @@ class DataConfig:
     """text: keep the scenes cut from each file, by a hash of its content and the cut settings."""
     cache_dir: str | None = None
     """text: the scene cache's folder; default ``$XDG_CACHE_HOME/acganirl/forecast`` (``~/.cache/...``)."""
+    walked: bool = False
+    """text: add the ``walked`` raster layer, the cells anyone of the recording was seen in before the scene's
+    current step (:mod:`.walked`): the only map a recording without one has."""
     nuscenes: str | None = None
     """nuScenes data root (the folder holding ``VERSION/``)."""
     version: str = "v1.0-mini"
@@ -175,7 +178,7 @@ def load_text_splits(data: DataConfig, seed: int) -> dict[str, SceneSet]:
     from acganirl.forecast.scene_cache import default_cache_dir
     from acganirl.forecast.text_tracks import load_text_track_files
     cache_dir = (Path(data.cache_dir) if data.cache_dir else default_cache_dir()) if data.cache else None
-    options = {"frame_step": data.frame_step, "cache_dir": cache_dir, **text_window(data)}
+    options = {"frame_step": data.frame_step, "cache_dir": cache_dir, "walked": data.walked, **text_window(data)}
     paths = text_split_paths(data)
     if paths is None:
         return split_scenes(load_text_track_files([data.text], **options), seed)

@@ -1,12 +1,12 @@
 """A cache of the scenes cut from trajectory text files: one entry per input file and cut settings.
 
 **Key** (:func:`cut_key`): the SHA-256 of :data:`CUT_VERSION`, the cut settings (frame_step,
-dt, n_past, n_future, stride, max_others; JSON with sorted keys) and the file's bytes. Editing a
+dt, n_past, n_future, stride, max_others, and walked when set; JSON with sorted keys) and the file's bytes. Editing a
 file or changing a setting (a protocol sets some of them) cuts it again; renaming or moving it
 does not. The grid is not part of the key: it does not change the cut.
 
 **Entry**: ``KEY.npz`` in the cache folder (``--data.cache-dir``, default
-:func:`default_cache_dir`) holding the scene arrays and a JSON ``meta`` (dt, source), written
+:func:`default_cache_dir`) holding the scene arrays, the raster if any, and a JSON ``meta`` (dt, source, raster layout), written
 atomically. Scenario and episode indices depend on the file's place in a list, so the entry
 holds zeros and the caller sets them. An entry that cannot be read is cut again and replaced.
 """
@@ -44,10 +44,14 @@ def cut_key(content: bytes, settings: dict) -> str:
 
 
 def save_entry(path: Path, scenes: SceneSet) -> None:
-    """Write one scene set without raster or extra fields to ``path``, atomically."""
+    """Write one scene set (its raster too, without extra fields) to ``path``, atomically."""
     buffer = io.BytesIO()
-    meta = json.dumps({"dt": scenes.dt, "source": scenes.source}).encode()
-    np.savez_compressed(buffer, meta=np.frombuffer(meta, np.uint8), **{f: getattr(scenes, f) for f in ARRAY_FIELDS})
+    meta = json.dumps({"dt": scenes.dt, "source": scenes.source, "raster_channels": list(scenes.raster_channels),
+                       "raster_extent": None if scenes.raster_extent is None else list(scenes.raster_extent)}).encode()
+    arrays = {f: getattr(scenes, f) for f in ARRAY_FIELDS}
+    if scenes.raster is not None:
+        arrays["raster"] = scenes.raster
+    np.savez_compressed(buffer, meta=np.frombuffer(meta, np.uint8), **arrays)
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, buffer.getvalue())
 
@@ -58,7 +62,11 @@ def load_entry(path: Path) -> SceneSet | None:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(data["meta"].tobytes().decode())
             arrays = {f: data[f] for f in ARRAY_FIELDS}
-        return SceneSet(**arrays, dt=float(meta["dt"]), scenario_names=("cached",), source=meta["source"]).validate()
+            raster = data["raster"] if "raster" in data.files else None
+        extent = meta.get("raster_extent")
+        return SceneSet(**arrays, dt=float(meta["dt"]), scenario_names=("cached",), source=meta["source"], raster=raster,
+                        raster_channels=tuple(meta.get("raster_channels", ())),
+                        raster_extent=None if extent is None else tuple(extent)).validate()
     except (OSError, KeyError, ValueError, UserError, zipfile.BadZipFile, EOFError):
         return None
 

@@ -176,7 +176,8 @@ def concatenate(sets: list[SceneSet]) -> SceneSet:
 
 def scenes_from_tracks(tracks: dict, dt: float, n_past: int, n_future: int, stride: int = 1, max_others: int = 8,
                        scenario: int = 0, episode: int = 0, scenario_names: tuple[str, ...] = ("default",),
-                       source: str = "tracks", targets=None, headings: dict | None = None) -> SceneSet:
+                       source: str = "tracks", targets=None, headings: dict | None = None,
+                       with_steps: bool = False):
     """Cut scenes from agent tracks on a common clock.
 
     ``tracks`` maps an agent id to (steps [T] int, positions [T, 2] world metres), steps
@@ -185,12 +186,14 @@ def scenes_from_tracks(tracks: dict, dt: float, n_past: int, n_future: int, stri
     ``max_others`` agents nearest the target at the current step among those seen then;
     their positions at the past steps are NaN where they were not seen. ``targets``
     limits which agents become targets (default: all). ``headings`` (agent -> {step: radians},
-    optional) gives the recorded heading used for a target that stood still over its past.
+    optional) gives the recorded heading used for a target that stood still over its past. With
+    ``with_steps``, returns (scenes, [N] each scene's current step) instead of the scenes alone.
     """
     window = n_past + 1 + n_future
     lookup = {agent: dict(zip(np.asarray(steps).tolist(), np.asarray(xy, np.float64))) for agent, (steps, xy) in
               tracks.items()}
     rows = {name: [] for name in ARRAY_FIELDS}
+    current_steps = []
     for agent in (tracks if targets is None else targets):
         steps = np.sort(np.asarray(tracks[agent][0], np.int64))
         if len(steps) < window:
@@ -219,6 +222,7 @@ def scenes_from_tracks(tracks: dict, dt: float, n_past: int, n_future: int, stri
             rows["heading"].append(heading)
             rows["scenario"].append(scenario)
             rows["episode"].append(episode)
+            current_steps.append(now)
     n_others_shape = (0, max_others, n_past + 1, 2)
     dtypes = {"scenario": np.int32, "episode": np.int32, "origin": np.float64, "heading": np.float64}
     arrays = {name: np.asarray(values, dtypes.get(name, np.float32)) for name, values in rows.items()}
@@ -227,7 +231,8 @@ def scenes_from_tracks(tracks: dict, dt: float, n_past: int, n_future: int, stri
                   "others": np.zeros(n_others_shape, np.float32), "origin": np.zeros((0, 2)),
                   "heading": np.zeros(0), "scenario": np.zeros(0, np.int32),
                   "episode": np.zeros(0, np.int32)}
-    return SceneSet(**arrays, dt=float(dt), scenario_names=tuple(scenario_names), source=source)
+    scenes = SceneSet(**arrays, dt=float(dt), scenario_names=tuple(scenario_names), source=source)
+    return (scenes, np.asarray(current_steps, np.int64)) if with_steps else scenes
 
 
 def _nearest_others(lookup: dict, agent, step: int, origin, limit: int) -> list:

@@ -12,7 +12,8 @@ whole. An agent missing from a frame has a gap there, and no scene spans a gap.
 
 **Scenes** are cut by :func:`acganirl.forecast.scenes.scenes_from_tracks` (every agent
 is a target; its neighbours are the other agents), with ``source="text"`` and no
-raster. Several files (:func:`load_text_track_files`) are one episode each, in the
+raster, or with ``walked=True`` the one layer ``walked`` (:mod:`.walked`: the cells anyone
+of the recording was seen in before the scene's current step). Several files (:func:`load_text_track_files`) are one episode each, in the
 order given (a directory's ``*.txt`` files by name); a file's scenario name is its
 stem, and files with the same stem share one scenario index. With ``cache_dir``, each
 file's scenes are kept there by a hash of its content and the cut settings
@@ -142,11 +143,11 @@ def read_text_tracks(path, frame_step: float) -> dict:
 
 def load_text_tracks(path, frame_step: float, dt: float, n_past: int, n_future: int, stride: int = 1,
                      max_others: int = 8, scenario_name: str | None = None, episode: int = 0,
-                     cache_dir=None) -> SceneSet:
+                     cache_dir=None, walked: bool = False) -> SceneSet:
     """The scenes of one trajectory file (module docstring); scenario name ``scenario_name`` or the file's stem."""
     path = Path(path)
     name = path.stem if scenario_name is None else scenario_name
-    settings = _cut_settings(frame_step, dt, n_past, n_future, stride, max_others)
+    settings = _cut_settings(frame_step, dt, n_past, n_future, stride, max_others, walked)
     scenes = _file_scenes(path, settings, (name,), 0, episode, cache_dir)
     if not len(scenes):
         raise UserError(_no_scene_message(path, [path], settings))
@@ -154,10 +155,10 @@ def load_text_tracks(path, frame_step: float, dt: float, n_past: int, n_future: 
 
 
 def load_text_track_files(paths, frame_step: float, dt: float, n_past: int, n_future: int, stride: int = 1,
-                          max_others: int = 8, cache_dir=None) -> SceneSet:
+                          max_others: int = 8, cache_dir=None, walked: bool = False) -> SceneSet:
     """The scenes of several trajectory files: ``paths`` is a file, a directory (its ``*.txt``) or a list of them."""
     files = _expand(paths)
-    settings = _cut_settings(frame_step, dt, n_past, n_future, stride, max_others)
+    settings = _cut_settings(frame_step, dt, n_past, n_future, stride, max_others, walked)
     names = tuple(dict.fromkeys(f.stem for f in files))
     scenes = concatenate([_file_scenes(path, settings, names, names.index(path.stem), episode, cache_dir)
                           for episode, path in enumerate(files)])
@@ -166,22 +167,30 @@ def load_text_track_files(paths, frame_step: float, dt: float, n_past: int, n_fu
     return scenes
 
 
-def _cut_settings(frame_step, dt, n_past, n_future, stride, max_others) -> dict:
-    """The checked settings that decide a file's cut, as plain numbers (the cache key's settings)."""
+def _cut_settings(frame_step, dt, n_past, n_future, stride, max_others, walked: bool = False) -> dict:
+    """The checked settings that decide a file's cut, as plain numbers (the cache key's settings; ``walked`` only
+    when set, so that the keys of cuts without it stay as they were)."""
     check_window(n_past, n_future, stride, max_others)
     if not (isinstance(dt, (int, float, np.number)) and math.isfinite(dt) and dt > 0):
         raise UserError(f"dt must be a positive number of seconds, got {dt!r}")
     if not (isinstance(frame_step, (int, float, np.number)) and math.isfinite(frame_step) and frame_step > 0):
         raise UserError(f"frame_step must be a positive number of frames per step, got {frame_step!r}")
-    return {"frame_step": float(frame_step), "dt": float(dt), "n_past": int(n_past), "n_future": int(n_future),
-            "stride": int(stride), "max_others": int(max_others)}
+    settings = {"frame_step": float(frame_step), "dt": float(dt), "n_past": int(n_past), "n_future": int(n_future),
+                "stride": int(stride), "max_others": int(max_others)}
+    return {**settings, "walked": True} if walked else settings
 
 
 def _cut_file(path: Path, settings: dict) -> SceneSet:
     """One file's scenes, scenario and episode 0."""
     tracks = read_text_tracks(path, settings["frame_step"])
-    return scenes_from_tracks(tracks, settings["dt"], settings["n_past"], settings["n_future"],
-                              stride=settings["stride"], max_others=settings["max_others"], source="text")
+    scenes, steps = scenes_from_tracks(tracks, settings["dt"], settings["n_past"], settings["n_future"],
+                                       stride=settings["stride"], max_others=settings["max_others"], source="text",
+                                       with_steps=True)
+    if not settings.get("walked"):
+        return scenes
+    from acganirl.forecast.walked import CHANNEL, WALKED_EXTENT, walked_rasters
+    return replace(scenes, raster=walked_rasters(tracks, steps, scenes.origin, scenes.heading),
+                   raster_channels=(CHANNEL,), raster_extent=WALKED_EXTENT)
 
 
 def _file_scenes(path: Path, settings: dict, names, scenario: int, episode: int, cache_dir) -> SceneSet:
