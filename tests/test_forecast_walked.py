@@ -51,3 +51,16 @@ def test_text_scenes_get_the_walked_layer_through_the_cache(tmp_path):
     inputs = scene_inputs(fresh, grid)
     assert channel_names(fresh)[0] == "walked" and inputs.shape[-1] == scene_inputs(plain, grid).shape[-1] + 1
     assert inputs[..., 0].any() and not scene_inputs(fresh, grid, ("raster",))[..., 0].any()
+
+
+def test_figure_scenes_are_the_middle_of_each_scenario_then_turns_spread_over_the_split():
+    from types import SimpleNamespace
+
+    from acganirl.forecast.evaluate import figure_scenes
+    future = np.zeros((12, 12, 2))
+    future[:, -1, 0] = [5, 5, 5, 1, 5, 5, 5, 5, 1, 5, 5, 5]  # scenes 3 and 8 move less than 3 m
+    test = SimpleNamespace(future=future, scenario=np.repeat([0, 1], 6), scenario_names=("a", "b"), source="text")
+    kinds = np.array([0, 1, 1, 1, 0, 1, 0, 0, 0, 0, 0, 1])  # turning: 1, 2, 3, 5 in "a"; 11 in "b"
+    # "a": turning and moving 1, 2, 5 -> the middle, 2; "b": only 11 turns and moves -> 11; then 1, 3, 5 spread
+    assert figure_scenes(test, kinds, n=4) == [2, 11, 1, 5]
+    assert figure_scenes(test, np.zeros(12, int), n=4) == [2, 9]  # no turns: the middle movers (b: 6, 7, 9, 10, 11)

@@ -186,6 +186,9 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
         [row["interactions"] for row in learner.evaluations]
     with pytest.raises(UserError, match="seed 3, not"):
         retrain(tmp_path / "run", steps=600, seed=4, progress=False, out=tmp_path / "run" / "retrain-s3")
+    generator, _ = retrain(tmp_path / "run", steps=200, seed=3, progress=False, learner="generator")
+    assert generator.config.train_every == TINY.train_every and generator.config.noise_scale == TINY.noise_scale
+    assert generator.run_dir.path.name == "retrain-generator-s3"
     bare = tmp_path / "reward.msgpack"  # a reward file alone has no run settings: DDPG's defaults
     bare.write_bytes((tmp_path / "run" / "reward.msgpack").read_bytes())
     assert run_policy_config(bare) is None

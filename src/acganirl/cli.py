@@ -11,7 +11,7 @@ import dataclasses
 
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import tyro
 from tyro.conf import Positional
@@ -256,21 +256,25 @@ def reward(run_dir: Positional[Path], out: Path | None = None) -> None:
           f"LearnedRewardWrapper(env, reward) puts it into any env")
 
 
-def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progress: bool = True) -> None:
+def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progress: bool = True,
+            learner: Literal["policy", "generator"] = "policy") -> None:
     """Train a fresh policy from scratch on the frozen learned reward of RUN_DIR (with the run's pi_k settings);
-    report its true return, and its normalised return where the run's summary gives the expert's.
+    report its true return, and its normalised return where the run's summary gives the expert's. A stopped
+    retrain resumes from its folder (RUN_DIR/retrain-sSEED); a larger --steps extends a finished one.
 
     Args:
         run_dir: a finished IRL run directory (or a reward.msgpack file).
         steps: interactions of the new policy.
         seed: seed of the new policy (differs from the run's by default).
         progress: show a progress bar.
+        learner: whose settings the new policy takes: pi_k's (``policy``) or the AC generator's (``generator``,
+            the run's phase that learned from scratch; folder RUN_DIR/retrain-generator-sSEED).
     """
     from acganirl.reward_export import retrain as run_retrain
 
-    learner, result = run_retrain(run_dir, steps, seed, progress=progress)
+    trained, result = run_retrain(run_dir, steps, seed, progress=progress, learner=learner)
     print(f"retrained on the learned reward of {run_dir}: true-reward return final {result.final_eval_return:.1f}, "
-          f"best {result.best_eval_return:.1f} after {result.interactions} interactions; run directory {learner.run_dir.path}")
+          f"best {result.best_eval_return:.1f} after {result.interactions} interactions; run directory {trained.run_dir.path}")
     summary = Path(run_dir) / "summary.json"
     if summary.is_file():
         import json
@@ -279,13 +283,13 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
 
         from acganirl.normalise import normalised_return, random_return
 
-        env_id, expert = learner.config.env_id, json.loads(summary.read_text())["expert_return"]
+        env_id, expert = trained.config.env_id, json.loads(summary.read_text())["expert_return"]
         try:
             random = random_return(env_id)
         except UserError:  # never measured for this env: the true return above is the report
             random = None
         if random is not None and expert is not None:
-            last5 = np.mean([row["eval_return_mean"] for row in learner.evaluations[-5:]])
+            last5 = np.mean([row["eval_return_mean"] for row in trained.evaluations[-5:]])
             score = float(normalised_return(last5, random, expert))
             print(f"normalised (R - R_random) / (R_expert - R_random), mean of the last 5 evaluations: {score:.2f} "
                   f"(R_expert {expert:.1f}, R_random {random:.1f})")

@@ -109,25 +109,33 @@ def find_reward(run_dir: str | os.PathLike) -> Path:
     return path
 
 
-def run_policy_config(run_dir: str | os.PathLike) -> TrainConfig | None:
-    """pi_k's settings in an IRL run folder's ``config.json``; None for a bare reward file or a folder without one."""
+LEARNERS = ("policy", "generator")
+"""Whose settings a retrain takes: pi_k's (the IRL phase's learner) or the AC generator's."""
+
+
+def run_policy_config(run_dir: str | os.PathLike, learner: str = "policy") -> TrainConfig | None:
+    """pi_k's (or with ``learner="generator"`` the AC generator's) settings in an IRL run folder's
+    ``config.json``; None for a bare reward file or a folder without one."""
     from acganirl.config import from_dict
 
+    if learner not in LEARNERS:
+        raise UserError(f"unknown learner {learner!r}: use {' or '.join(LEARNERS)}")
     path = Path(run_dir) / CONFIG
     if not path.is_file():
         return None
     try:
-        return from_dict(TrainConfig, json.loads(path.read_text())["policy"])
+        return from_dict(TrainConfig, json.loads(path.read_text())[learner])
     except (KeyError, TypeError, ValueError) as exc:
         raise UserError(f"{path} has no readable pi_k settings ({type(exc).__name__}: {exc})") from None
 
 
 def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.PathLike | None = None,
-            config: TrainConfig | None = None, progress: bool = True):
+            config: TrainConfig | None = None, progress: bool = True, learner: str = "policy"):
     """A fresh policy on the frozen r_phi of ``run_dir``, evaluated on the true reward.
 
     Its settings are ``config``, else pi_k's in the run's ``config.json`` (the backbone, layout and
-    policy average that learned on this reward during the run), else DDPG's defaults with 2,000
+    policy average that learned on this reward during the run; ``learner="generator"``: the AC
+    generator's, the phase that learned from scratch), else DDPG's defaults with 2,000
     random steps (a bare reward file). Nothing of the run's policy is copied: the actor and critic
     start from the new seed's initialisation. A retrain stopped before its budget resumes from its
     checkpoint in ``out`` (``steps`` above its budget extends it).
@@ -135,9 +143,9 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     from acganirl.rl.learner import Learner
 
     reward = load_reward(find_reward(run_dir))
-    base = config or run_policy_config(run_dir) or TrainConfig(learning_starts=2_000)
+    base = config or run_policy_config(run_dir, learner) or TrainConfig(learning_starts=2_000)
     cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
-    out = Path(out or Path(run_dir) / f"retrain-s{seed}")
+    out = Path(out or Path(run_dir) / (f"retrain-s{seed}" if learner == "policy" else f"retrain-{learner}-s{seed}"))
     if (out / CHECKPOINT).is_file():  # a stopped retrain goes on from its checkpoint; a larger budget extends it
         learner = Learner.resume(str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
         if learner.config.seed != seed or learner.config.env_id != reward.env_id:

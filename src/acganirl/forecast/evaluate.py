@@ -52,9 +52,9 @@ def _metrics_row(predictions_by_k: dict, future, scenes, subset) -> dict:
     row = {}
     for k in predictions_by_k:
         row.update(forecast_metrics(predictions_by_k[k][subset], future[subset], k))
-    if scenes.raster is not None:
+    if scenes.raster is not None and "drivable" in scenes.raster_channels:  # not the walked map: no road there
         row[f"offroad_rate_{FIGURE_K}"] = offroad_rate(predictions_by_k[FIGURE_K][subset], scenes.raster[subset],
-                                                       scenes.raster_extent)
+                                                       scenes.raster_extent, scenes.raster_channels.index("drivable"))
     return row
 
 
@@ -121,9 +121,10 @@ FIGURE_MOVE_M = {"vehicles": 15.0, "pedestrians": 3.0}
 
 
 def figure_scenes(test, kinds, n: int = FIGURE_SCENES) -> list[int]:
-    """One test scene per scenario, up to ``n``: the first whose target moves at least :data:`FIGURE_MOVE_M`
-    (15 m for vehicles, 3 m for pedestrians) with a manoeuvre other than straight, else the first that moves
-    that far, else the first."""
+    """One test scene per scenario, up to ``n``: the middle one (in the split's order) of those whose target
+    moves at least :data:`FIGURE_MOVE_M` (15 m for vehicles, 3 m for pedestrians) with a manoeuvre other than
+    straight, else of those that move that far, else of all; then turning scenes spread over the split. The
+    middle, not the first: a text recording's first scenes come before anyone has walked its paths."""
     chosen = []
     agents = "pedestrians" if test.source in PEDESTRIAN_SOURCES else "vehicles"
     moves = np.linalg.norm(test.future[:, -1], axis=-1) >= FIGURE_MOVE_M[agents]
@@ -132,9 +133,11 @@ def figure_scenes(test, kinds, n: int = FIGURE_SCENES) -> list[int]:
         if len(candidates) == 0:
             continue
         ranked = [candidates[(kinds[candidates] > 0) & moves[candidates]], candidates[moves[candidates]], candidates]
-        chosen.append(int(next(r for r in ranked if len(r))[0]))
-    extra = [i for i in np.flatnonzero(kinds > 0) if i not in chosen]
-    return (chosen + extra)[:n] or [0]
+        pool = next(r for r in ranked if len(r))
+        chosen.append(int(pool[len(pool) // 2]))
+    turning = [i for i in np.flatnonzero(kinds > 0) if i not in chosen]
+    spread = [turning[j] for j in np.linspace(0, len(turning) - 1, max(n - len(chosen), 0)).astype(int)] if turning else []
+    return list(dict.fromkeys(chosen + spread))[:n] or [0]
 
 
 def _prediction_speed(test, inputs, config, reward_params, decoder_params, grid, n_samples: int) -> float:
