@@ -1,0 +1,84 @@
+"""How much more does the learned reward pay the expert than what a fresh policy finds on its own?
+
+A retrain (``acganirl retrain RUN``) can only climb r_phi where r_phi rises toward the expert. This
+reads an IRL run folder (its ``reward.msgpack``, the replay of its IRL phase in ``irl/checkpoint.pkl``,
+its training demonstrations) and, optionally, retrain folders, and reports r_phi per step:
+
+* on the run's training demonstrations;
+* on the run's replay (every transition of the generator and of pi_k when pi_k continued the
+  generator's data), binned by the true reward of each transition, and the rank correlation of
+  r_phi with the true reward over the replay;
+* on the last ``--last`` transitions of each retrain's replay, beside their true reward, forward
+  speed (Hopper, Walker2d: observation 5 is the torso's x velocity) and torso height (observation 0).
+
+    python benchmarks/reward_contrast.py RUN_DIR [RUN_DIR/retrain-s1 ...] --out RUN_DIR/reward_contrast.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import spearmanr
+
+from acganirl.reward_export import load_reward
+from acganirl.shipped_data import shipped
+
+BINS = ((-np.inf, 0.5), (0.5, 1.5), (1.5, 2.5), (2.5, 3.5), (3.5, np.inf))
+
+
+def _replay(folder: Path) -> dict:
+    buffer = pickle.loads((folder / "checkpoint.pkl").read_bytes())["buffer"]
+    n = buffer["size"]
+    return {k: buffer[k][:n] for k in ("obs", "actions", "rewards")}
+
+
+def _rewards(reward, obs, actions, chunk: int = 8192) -> np.ndarray:
+    return np.concatenate([reward(obs[i:i + chunk], actions[i:i + chunk]) for i in range(0, len(obs), chunk)])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("run", type=Path)
+    parser.add_argument("retrains", type=Path, nargs="*")
+    parser.add_argument("--last", type=int, default=5000)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    reward = load_reward(args.run / "reward.msgpack")
+    config = json.loads((args.run / "config.json").read_text())
+    split = json.loads((args.run / "split.json").read_text())
+    train, _, _ = shipped(config["demo_set"])
+    demos = train.select(split["train"])
+    lines = [f"# r_phi of {args.run}", "", "| pairs | transitions | r_phi per step | true reward per step |",
+             "|---|---|---|---|"]
+    r_demo = _rewards(reward, demos.obs, demos.actions)
+    lines.append(f"| training demonstrations | {len(r_demo)} | {r_demo.mean():.3f} | {demos.rewards.mean():.3f} |")
+    replay = _replay(args.run / "irl")
+    r_replay = _rewards(reward, replay["obs"], replay["actions"])
+    for low, high in BINS:
+        inside = (replay["rewards"] >= low) & (replay["rewards"] < high)
+        if inside.any():
+            lines.append(f"| run's replay, true reward in [{low:g}, {high:g}) | {inside.sum()} | "
+                         f"{r_replay[inside].mean():.3f} | {replay['rewards'][inside].mean():.3f} |")
+    rho = spearmanr(r_replay, replay["rewards"]).statistic
+    rows = []
+    for folder in args.retrains:
+        data = _replay(folder)
+        last = {k: v[-args.last:] for k, v in data.items()}
+        r = _rewards(reward, last["obs"], last["actions"])
+        rows.append(f"| {folder.name}, its last {len(r)} transitions | {len(r)} | {r.mean():.3f} | "
+                    f"{last['rewards'].mean():.3f} (x velocity {last['obs'][:, 5].mean():.2f}, "
+                    f"height {last['obs'][:, 0].mean():.2f}) |")
+    lines += rows + ["", f"Rank correlation of r_phi with the true reward over the run's replay "
+                         f"({len(r_replay)} transitions): {rho:.2f}."]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
