@@ -64,3 +64,15 @@ def test_figure_scenes_are_the_middle_of_each_scenario_then_turns_spread_over_th
     # "a": turning and moving 1, 2, 5 -> the middle, 2; "b": only 11 turns and moves -> 11; then 1, 3, 5 spread
     assert figure_scenes(test, kinds, n=4) == [2, 11, 1, 5]
     assert figure_scenes(test, np.zeros(12, int), n=4) == [2, 9]  # no turns: the middle movers (b: 6, 7, 9, 10, 11)
+
+
+def test_text_runs_use_the_walked_map_unless_recorded_before_it_existed():
+    import json
+    from pathlib import Path
+
+    from acganirl.forecast.experiment import DataConfig, forecast_config_from_dict
+    assert DataConfig().walked
+    committed = Path(__file__).parents[1] / "benchmarks/results/forecast/crowd-grid-13-1m/config.json"
+    raw = json.loads(committed.read_text())
+    assert "walked" not in raw["data"] and not forecast_config_from_dict(raw).data.walked
+    assert forecast_config_from_dict({**raw, "data": {**raw["data"], "walked": True}}).data.walked

@@ -92,9 +92,10 @@ class DataConfig:
     """text: keep the scenes cut from each file, by a hash of its content and the cut settings."""
     cache_dir: str | None = None
     """text: the scene cache's folder; default ``$XDG_CACHE_HOME/acganirl/forecast`` (``~/.cache/...``)."""
-    walked: bool = False
+    walked: bool = True
     """text: add the ``walked`` raster layer, the cells anyone of the recording was seen in before the scene's
-    current step (:mod:`.walked`): the only map a recording without one has."""
+    current step (:mod:`.walked`): the only map a recording without one has. On the synthetic crowds it lowered
+    the validation NLL from 4.70 to 4.63 and minFDE_5 by 10% (two seeds, BENCHMARKS.md)."""
     nuscenes: str | None = None
     """nuScenes data root (the folder holding ``VERSION/``)."""
     version: str = "v1.0-mini"
@@ -334,6 +335,8 @@ def _restore(path: Path, template):
 
 
 def forecast_config_from_dict(raw: dict) -> ForecastConfig:
-    """Rebuild a :class:`ForecastConfig` from its ``config.json``."""
+    """Rebuild a :class:`ForecastConfig` from its ``config.json``; a run recorded before the walked map existed
+    (no ``data.walked``) trained without it."""
     from acganirl.config import from_dict
+    raw = {**raw, "data": {"walked": False, **raw.get("data", {})}}
     return from_dict(ForecastConfig, raw)
