@@ -99,6 +99,44 @@ def test_loss_gradient_is_the_visitation_difference():
         jax.config.update("jax_enable_x64", False)
 
 
+def _reference_log_likelihood(path, goal, cells, actions, horizon):
+    """sum_t log pi_t(a_t | s_t) by the definition: time-indexed Q and V from a plain stacked logsumexp."""
+    size = goal.shape[0]
+    v, qs = goal, []
+    for _ in range(horizon):
+        pad_row, pad_col = jnp.full((1, size), -1e9, v.dtype), jnp.full((size, 1), -1e9, v.dtype)
+        reach = [jnp.concatenate([v[1:], pad_row]), jnp.concatenate([pad_row, v[:-1]]),
+                 jnp.concatenate([v[:, 1:], pad_col], 1), jnp.concatenate([pad_col, v[:, :-1]], 1)]
+        q = jnp.stack([path + r for r in reach] + [goal])
+        qs.insert(0, q)
+        v = jax.scipy.special.logsumexp(q, axis=0)
+    qs.append(jnp.stack([jnp.full_like(goal, -1e9)] * 4 + [goal]))
+    q = jnp.stack(qs)  # [T + 1, 5, G, G]
+    log_pi = q - jax.scipy.special.logsumexp(q, axis=1, keepdims=True)
+    t = jnp.arange(horizon + 1)
+    taken = log_pi[t, jnp.clip(actions, 0, END), cells // size, cells % size]
+    return jnp.sum(jnp.where(actions >= 0, taken, 0.0), axis=-1)
+
+
+def test_plan_likelihood_and_its_gradient_match_the_definition():
+    jax.config.update("jax_enable_x64", True)
+    try:
+        path = jax.random.normal(jax.random.PRNGKey(7), (10, 10), jnp.float64) * 0.5 - 0.3
+        goal = jax.random.normal(jax.random.PRNGKey(8), (10, 10), jnp.float64)
+        futures = np.array([[[4.0, 0.5], [9.0, 3.0], [17.0, 8.0], [26.0, 14.0]],
+                            [[1.0, 0.0], [2.0, -3.0], [2.0, -9.0], [0.0, -12.0]]])
+        cells, actions, _ = map(jnp.asarray, padded_expert_paths(GRID, futures, horizon=12))
+        ours = lambda p, g: plan_log_likelihood(p, g, cells, actions, 12)  # noqa: E731
+        reference = lambda p, g: _reference_log_likelihood(p, g, cells, actions, 12)  # noqa: E731
+        np.testing.assert_allclose(ours(path, goal), reference(path, goal), rtol=1e-10)
+        weights = jnp.array([1.0, 0.3])  # two plans of one scene, weighted as a training batch weights them
+        for a, b in zip(jax.grad(lambda p, g: weights @ ours(p, g), argnums=(0, 1))(path, goal),
+                        jax.grad(lambda p, g: weights @ reference(p, g), argnums=(0, 1))(path, goal)):
+            np.testing.assert_allclose(a, b, atol=1e-10)
+    finally:
+        jax.config.update("jax_enable_x64", False)
+
+
 def test_sampled_plans_match_the_expected_end_distribution():
     path = jnp.full((10, 10), -0.4)
     goal = jax.random.normal(jax.random.PRNGKey(2), (10, 10))

@@ -41,13 +41,18 @@ NEG_INF = -1e9
 
 def neighbour_values(v):
     """[G, G] -> [4, G, G]: the value of the cell each move reaches; :data:`NEG_INF` where it leaves the grid."""
-    pad_row = jnp.full((1, v.shape[1]), NEG_INF, v.dtype)
-    pad_col = jnp.full((v.shape[0], 1), NEG_INF, v.dtype)
-    ahead = jnp.concatenate([v[1:], pad_row], axis=0)  # from row i, the value of row i + 1
-    back = jnp.concatenate([pad_row, v[:-1]], axis=0)
-    left = jnp.concatenate([v[:, 1:], pad_col], axis=1)
-    right = jnp.concatenate([pad_col, v[:, :-1]], axis=1)
-    return jnp.stack([ahead, back, left, right])
+    return jnp.stack(_neighbours(v))
+
+
+def _neighbours(v):
+    """The four [G, G] arrays of :func:`neighbour_values` (ahead, back, left, right), unstacked."""
+    pad_row = jnp.full((*v.shape[:-2], 1, v.shape[-1]), NEG_INF, v.dtype)
+    pad_col = jnp.full((*v.shape[:-1], 1), NEG_INF, v.dtype)
+    ahead = jnp.concatenate([v[..., 1:, :], pad_row], axis=-2)  # from row i, the value of row i + 1
+    back = jnp.concatenate([pad_row, v[..., :-1, :]], axis=-2)
+    left = jnp.concatenate([v[..., :, 1:], pad_col], axis=-1)
+    right = jnp.concatenate([pad_col, v[..., :, :-1]], axis=-1)
+    return ahead, back, left, right
 
 
 def move_inflow(flow):
@@ -61,47 +66,94 @@ def move_inflow(flow):
     return ahead + back + left + right
 
 
+def _backup(path, goal, v_next):
+    """V_t from V_{t+1}: the log-sum-exp over the four moves and END, written out element by element so that
+    XLA fuses it into one loop over the cells (a stacked [5, G, G] logsumexp ran 9x slower on the CPU)."""
+    q = [path + n for n in _neighbours(v_next)] + [goal]
+    top = q[0]
+    for x in q[1:]:
+        top = jnp.maximum(top, x)
+    return top + jnp.log(sum(jnp.exp(x - top) for x in q))
+
+
+@partial(jax.jit, static_argnames=("horizon",))
+def soft_values(path, goal, horizon: int):
+    """V_t(s) [T + 1, G, G], t = 0 .. T (module docstring)."""
+
+    def backup(v_next, _):
+        v = _backup(path, goal, v_next)
+        return v, v
+
+    _, v = jax.lax.scan(backup, goal, None, length=horizon, reverse=True)
+    return jnp.concatenate([v, goal[None]], axis=0)
+
+
 @partial(jax.jit, static_argnames=("horizon",))
 def soft_q_values(path, goal, horizon: int):
     """Q_t(s, a) [T + 1, 5, G, G] and V_t(s) [T + 1, G, G], t = 0 .. T, for maps path, goal [G, G]."""
+    v = soft_values(path, goal, horizon)
+    moves = path[None, None] + jnp.stack(_neighbours(v[1:]), axis=1)  # [T, 4, G, G]: path(s) + V_{t+1}(s')
+    moves = jnp.concatenate([moves, jnp.full((1, 4, *goal.shape), NEG_INF, goal.dtype)], axis=0)  # t = T: END only
+    return jnp.concatenate([moves, jnp.broadcast_to(goal, (horizon + 1, 1, *goal.shape))], axis=1), v
 
-    def backup(v_next, _):
-        q_moves = path[None] + neighbour_values(v_next)
-        q = jnp.concatenate([q_moves, goal[None]], axis=0)
-        return jax.nn.logsumexp(q, axis=0), q
 
-    last_q = jnp.concatenate([jnp.full((4, *goal.shape), NEG_INF, goal.dtype), goal[None]], axis=0)
-    v0, q = jax.lax.scan(backup, goal, None, length=horizon, reverse=True)
-    del v0
-    q = jnp.concatenate([q, last_q[None]], axis=0)
-    return q, jax.nn.logsumexp(q, axis=1)
+def _visitation(path, goal, v, d0):
+    """E_pi[moves out of s] and E_pi[ends in s], [G, G] each, of plans started from the (unnormalised) cell
+    distribution ``d0`` [G, G], with the values ``v`` [T + 1, G, G] of :func:`soft_values`."""
+
+    def forward(d, values):
+        v_now, v_next = values
+        leave = [jnp.exp(path + n - v_now) for n in _neighbours(v_next)]  # pi_t(move | s), 0 off the grid
+        end = jnp.exp(goal - v_now)
+        inflow = move_inflow(jnp.stack([d * p for p in leave]))
+        return inflow, (d * sum(leave), d * end)
+
+    d_last, (moves, ends) = jax.lax.scan(forward, d0, (v[:-1], v[1:]))
+    return moves.sum(0), ends.sum(0) + d_last  # at t = T every plan left ends
+
+
+@partial(jax.custom_vjp, nondiff_argnums=(2,))
+def _start_values(path, goal, horizon: int):
+    """V_0 [G, G]; its vector-Jacobian product is the visitation from the cotangent (module docstring)."""
+    return soft_values(path, goal, horizon)[0]
+
+
+def _start_values_forward(path, goal, horizon):
+    v = soft_values(path, goal, horizon)
+    return v[0], (path, goal, v)
+
+
+def _start_values_backward(horizon, residuals, cotangent):
+    # dV_0(s0) / dpath(s) = E[moves out of s], dV_0(s0) / dgoal(s) = E[ends in s] from s0: linear in the start
+    # distribution, so the cotangent map itself is the start distribution.
+    path, goal, v = residuals
+    return _visitation(path, goal, v, cotangent)
+
+
+_start_values.defvjp(_start_values_forward, _start_values_backward)
 
 
 def plan_log_likelihood(path, goal, cells, actions, horizon: int):
     """log p of expert plans under the maps: cells, actions [..., T + 1] (moves, END, then -1 padding;
-    :func:`~acganirl.forecast.grid.padded_expert_paths`) -> [...]. The planner runs once for all of them."""
-    q, v = soft_q_values(path, goal, horizon)
+    :func:`~acganirl.forecast.grid.padded_expert_paths`) -> [...]. The planner runs once for all of them.
+
+    sum_t log pi_t(a_t | s_t) telescopes (Q_t(s_t, move) = path(s_t) + V_{t+1}(s_{t+1})) to the plan's reward
+    minus the start value, sum over moves of path(s_t) + goal(s_end) - V_0(s_0), so only V_0 is needed; its
+    gradient is the visitation (:func:`_start_values`), computed forwards rather than by differentiating the
+    value iteration (a training step's planner 2.5x faster on the CPU, the same values and gradients)."""
     size = goal.shape[0]
-    rows, cols = cells // size, cells % size
-    t = jnp.arange(horizon + 1)
-    taken = jnp.clip(actions, 0, N_ACTIONS - 1)
-    log_pi = q[t, taken, rows, cols] - v[t, rows, cols]
-    return jnp.sum(jnp.where(actions >= 0, log_pi, 0.0), axis=-1)
+    cell = jnp.clip(cells, 0, size * size - 1)
+    moves = (actions >= 0) & (actions < END)
+    reward = (jnp.sum(jnp.where(moves, path.reshape(-1)[cell], 0.0), axis=-1)
+              + jnp.sum(jnp.where(actions == END, goal.reshape(-1)[cell], 0.0), axis=-1))
+    return reward - _start_values(path, goal, horizon).reshape(-1)[cell[..., 0]]
 
 
 @partial(jax.jit, static_argnames=("horizon",))
 def expected_visitation(path, goal, start_cell, horizon: int):
     """E_pi[moves out of s] [G, G] and E_pi[ends in s] [G, G] of plans from ``start_cell`` (module docstring)."""
-    q, v = soft_q_values(path, goal, horizon)
-    policy = jnp.exp(q - v[:, None])  # [T + 1, 5, G, G]
     d0 = jnp.zeros_like(goal).reshape(-1).at[start_cell].set(1.0).reshape(goal.shape)
-
-    def forward(d, pi):
-        flow = d[None] * pi[:4]
-        return move_inflow(flow), (flow.sum(0), d * pi[END])
-
-    _, (moves, ends) = jax.lax.scan(forward, d0, policy)
-    return moves.sum(0), ends.sum(0)
+    return _visitation(path, goal, soft_values(path, goal, horizon), d0)
 
 
 @partial(jax.jit, static_argnames=("horizon", "n_samples"))
