@@ -21,8 +21,10 @@ visitation difference of MaxEnt IRL (Ziebart et al. 2008; deep: Wulfmeier et al.
     d/d path(s) = (moves the expert makes out of s) - E_pi[moves out of s],
     d/d goal(s) = [expert ends in s] - E_pi[ends in s],
 
-so training on the negative log-likelihood *is* the visitation loss, its gradient
-obtained by differentiating through the value iteration (a test checks the identity).
+so training on the negative log-likelihood *is* the visitation loss. The log-likelihood telescopes
+to the plan's reward minus V_0 at its start (:func:`plan_log_likelihood`), and the gradient of V_0
+is that expected visitation, computed forwards (a custom VJP) rather than by differentiating
+through the value iteration (tests check both against the definition).
 Arrays are action-major, [A, G, G], as in :mod:`acganirl.grid.mdp`.
 """
 
