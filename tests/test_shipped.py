@@ -13,7 +13,7 @@ from acganirl.shipped_data import DEFAULT_DATA_DIR, load_expert, manifest_path, 
 
 MANIFEST = json.loads(manifest_path().read_text())
 REQUIRED = ["InvertedPendulum-v5", "Hopper-v5", "HalfCheetah-v5", "Pendulum-v1", "Hopper-v5-strong", "HalfCheetah-v5-strong",
-            "Walker2d-v5-strong"]
+            "Walker2d-v5-strong", "Ant-v5-strong"]
 
 
 @pytest.mark.parametrize("name", REQUIRED)
