@@ -142,7 +142,8 @@ def plan_log_likelihood(path, goal, cells, actions, horizon: int):
     sum_t log pi_t(a_t | s_t) telescopes (Q_t(s_t, move) = path(s_t) + V_{t+1}(s_{t+1})) to the plan's reward
     minus the start value, sum over moves of path(s_t) + goal(s_end) - V_0(s_0), so only V_0 is needed; its
     gradient is the visitation (:func:`_start_values`), computed forwards rather than by differentiating the
-    value iteration (a training step's planner 2.5x faster on the CPU, the same values and gradients)."""
+    value iteration (a highway-env training step 1.3-1.5x faster on the CPU, BENCHMARKS.md; the same values and
+    gradients)."""
     size = goal.shape[0]
     cell = jnp.clip(cells, 0, size * size - 1)
     moves = (actions >= 0) & (actions < END)
