@@ -180,6 +180,7 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     assert cfg.agent.td3 and cfg.policy_average == 0.01 and cfg.train_every == 100 and cfg.noise_scale == 0.2
     assert (cfg.seed, cfg.total_steps, result.interactions) == (3, 400, 400)
     assert learner.reward_params is not None and (tmp_path / "run" / "retrain-s3" / "metrics.csv").is_file()
+    assert learner.evaluations  # the comparison below has rows to compare
     longer, result = retrain(tmp_path / "run", steps=600, seed=3, progress=False)  # resumes and extends
     assert (longer.config.total_steps, result.interactions) == (600, 600)
     assert [row["interactions"] for row in longer.evaluations[:len(learner.evaluations)]] == \

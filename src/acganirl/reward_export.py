@@ -126,7 +126,8 @@ def run_policy_config(run_dir: str | os.PathLike, learner: str = "policy") -> Tr
     try:
         return from_dict(TrainConfig, json.loads(path.read_text())[learner])
     except (KeyError, TypeError, ValueError) as exc:
-        raise UserError(f"{path} has no readable pi_k settings ({type(exc).__name__}: {exc})") from None
+        whose = "pi_k" if learner == "policy" else f"the {learner}"
+        raise UserError(f"{path} has no readable {whose} settings ({type(exc).__name__}: {exc})") from None
 
 
 def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.PathLike | None = None,
@@ -147,12 +148,12 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
     out = Path(out or Path(run_dir) / (f"retrain-s{seed}" if learner == "policy" else f"retrain-{learner}-s{seed}"))
     if (out / CHECKPOINT).is_file():  # a stopped retrain goes on from its checkpoint; a larger budget extends it
-        learner = Learner.resume(str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
-        if learner.config.seed != seed or learner.config.env_id != reward.env_id:
-            raise UserError(f"{out} is a retrain of {learner.config.env_id} with seed {learner.config.seed}, "
+        fresh = Learner.resume(str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
+        if fresh.config.seed != seed or fresh.config.env_id != reward.env_id:
+            raise UserError(f"{out} is a retrain of {fresh.config.env_id} with seed {fresh.config.seed}, "
                             f"not {reward.env_id} with seed {seed}: choose another --out")
-        learner.extend(max(steps, learner.config.total_steps))
+        fresh.extend(max(steps, fresh.config.total_steps))
     else:
-        learner = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
-    return learner, learner.run()
+        fresh = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
+    return fresh, fresh.run()
 

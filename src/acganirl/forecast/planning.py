@@ -41,13 +41,9 @@ NEG_INF = -1e9
 """Stands in for -inf in masked Q-values (keeps gradients and logsumexp finite)."""
 
 
-def neighbour_values(v):
-    """[G, G] -> [4, G, G]: the value of the cell each move reaches; :data:`NEG_INF` where it leaves the grid."""
-    return jnp.stack(_neighbours(v))
-
-
 def _neighbours(v):
-    """The four [G, G] arrays of :func:`neighbour_values` (ahead, back, left, right), unstacked."""
+    """[..., G, G] -> the value of the cell each move reaches (ahead, back, left, right), four [..., G, G] arrays;
+    :data:`NEG_INF` where the move leaves the grid."""
     pad_row = jnp.full((*v.shape[:-2], 1, v.shape[-1]), NEG_INF, v.dtype)
     pad_col = jnp.full((*v.shape[:-1], 1), NEG_INF, v.dtype)
     ahead = jnp.concatenate([v[..., 1:, :], pad_row], axis=-2)  # from row i, the value of row i + 1
