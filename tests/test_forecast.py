@@ -16,7 +16,7 @@ from acganirl.forecast.experiment import DEFAULT_SCENE_FILE, DEFAULT_EXTENTS
 from acganirl.forecast.grid import END, GridSpec, expert_path, padded_expert_paths, padded_plans, path_actions
 from acganirl.forecast.metrics import (constant_velocity_forecast, ctrv_forecast, forecast_metrics, manoeuvres,
                                        offroad_rate)
-from acganirl.forecast.model import RewardTrainConfig, train_reward
+from acganirl.forecast.model import RewardTrainConfig, SceneReward, train_reward
 from acganirl.forecast.planning import expected_visitation, plan_log_likelihood, sample_plans, soft_q_values
 from acganirl.forecast.predict import SINGLE_GUESSES, kmeans, single_guesses
 from acganirl.forecast.scenes import (heading_from_past, load_scene_splits, save_scene_splits, to_target_frame,
@@ -65,6 +65,22 @@ def test_padded_paths_end_with_end_and_pad():
     assert actions[0].tolist() == [0, 0, END, -1, -1, -1, -1]
     assert cells[0, :3].tolist() == [GRID.start_cell, GRID.start_cell + 10, GRID.start_cell + 20]
     assert (cells[0, 3:] == cells[0, 2]).all()
+
+
+def test_pointwise_layers_shrink_the_encoders_reach():
+    """Three 3 x 3 layers see 7 x 7 cells; with the last two per-cell (1 x 1) a cell's rewards depend on its 3 x 3
+    neighbourhood only, and those layers are Dense layers on each cell's features."""
+    inputs = jax.random.normal(jax.random.PRNGKey(0), (9, 9, 2))
+    moved = inputs.at[4, 6].add(1.0)  # two cells right of the centre
+    for pointwise, reaches in ((0, True), (2, False)):
+        net = SceneReward((4, 4, 4), pointwise_layers=pointwise)
+        params = net.init(jax.random.PRNGKey(1), inputs)
+        shapes = [params["params"][f"Dense_{i}"]["kernel"].shape for i in range(3)]
+        assert shapes == ([(18, 4), (36, 4), (36, 4)] if pointwise == 0 else [(18, 4), (4, 4), (4, 4)])
+        (path, goal), (path2, goal2) = net.apply(params, inputs), net.apply(params, moved)
+        changed = bool(jnp.abs(path[4, 4] - path2[4, 4]) + jnp.abs(goal[4, 4] - goal2[4, 4]) > 1e-6)
+        assert changed == reaches
+        assert not np.allclose(path[4, 5], path2[4, 5])  # a neighbour of the moved cell sees it either way
 
 
 def test_soft_values_by_hand_on_two_by_two():

@@ -310,7 +310,7 @@ def load_run(run_dir: Path):
     splits = load_splits(config.data, config.seed)
     grid = grid_for(config, splits["train"])
     sample = scene_inputs(splits["train"].subset(np.arange(1)), grid)
-    reward_template = SceneReward(config.reward.widths, config.reward.kernel).init(jax.random.PRNGKey(0), sample[0])
+    reward_template = SceneReward.from_config(config.reward).init(jax.random.PRNGKey(0), sample[0])
     reward_params = _restore(run.path / "reward.msgpack", reward_template)
     decoder_template = _decoder_template(config, splits["train"], grid)
     decoder_params = _restore(run.path / "decoder.msgpack", decoder_template)

@@ -61,16 +61,26 @@ class PatchConv(nn.Module):
 
 
 class SceneReward(nn.Module):
-    """[G, G, C] scene inputs -> (path [G, G], goal [G, G])."""
+    """[G, G, C] scene inputs -> (path [G, G], goal [G, G]).
+
+    The last ``pointwise_layers`` of ``widths`` are per-cell (a Dense layer on each cell's features, a 1 x 1
+    convolution) instead of ``kernel`` x ``kernel``."""
 
     widths: Sequence[int] = (32, 32, 32, 32)
     kernel: int = 3
+    pointwise_layers: int = 0
+
+    @classmethod
+    def from_config(cls, config: "RewardTrainConfig") -> "SceneReward":
+        return cls(config.widths, config.kernel, config.pointwise_layers)
 
     @nn.compact
     def __call__(self, inputs):
         x = inputs
+        spatial = len(self.widths) - self.pointwise_layers
         for i, width in enumerate(self.widths):
-            x = nn.relu(PatchConv(width, self.kernel, name=f"Dense_{i}")(x))
+            layer = PatchConv(width, self.kernel, name=f"Dense_{i}") if i < spatial else nn.Dense(width, name=f"Dense_{i}")
+            x = nn.relu(layer(x))
         out = nn.Dense(2, name=f"Dense_{len(self.widths)}")(x)
         return out[..., 0], out[..., 1]
 
@@ -89,6 +99,8 @@ class RewardTrainConfig:
     """T, the most moves a plan makes; expert paths longer than this are cut (README reports how many)."""
     widths: tuple[int, ...] = (32, 32, 32, 32)
     kernel: int = 3
+    pointwise_layers: int = 0
+    """How many of the last layers of ``widths`` are per-cell (1 x 1) rather than ``kernel`` x ``kernel``."""
     virtual_weight: float = 1.0
     """Weight of one virtual plan's log-likelihood relative to one real plan's."""
     log_every: int = 100
@@ -124,7 +136,7 @@ def train_reward(inputs, cells, actions, config: RewardTrainConfig, weights=None
     (params, optimiser, epoch, shuffling generator, the best epoch so far) is checkpointed atomically
     every ``checkpoint_every`` epochs and when training stops; a run with a checkpoint continues from it.
     """
-    net = SceneReward(config.widths, config.kernel)
+    net = SceneReward.from_config(config)
     key = jax.random.PRNGKey(config.seed)
     params = net.init(key, jnp.asarray(inputs[:1][0]))
     optimiser = optax.adam(config.learning_rate)
@@ -216,7 +228,7 @@ def _batched_mean(evaluate, params, inputs, cells, actions, batch: int) -> float
 
 def reward_maps(params, inputs, config: RewardTrainConfig, batch: int = 256):
     """(path, goal) [N, G, G] of every scene."""
-    net = SceneReward(config.widths, config.kernel)
+    net = SceneReward.from_config(config)
     apply = jax.jit(jax.vmap(lambda x: net.apply(params, x)))
     paths, goals = zip(*(apply(jnp.asarray(inputs[i:i + batch])) for i in range(0, len(inputs), batch)))
     return np.concatenate(paths), np.concatenate(goals)

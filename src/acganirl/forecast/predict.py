@@ -118,7 +118,7 @@ def compiled_predictor(reward_config, decoder_config, n_future: int, grid, horiz
                        ks: tuple[int, ...], single_guess: str):
     """The jitted, scene-vmapped predictor of these settings, made once per process: parameters are its
     arguments, not constants, so another run's parameters (or a second call) reuse the compiled program."""
-    one = make_predictor(SceneReward(reward_config.widths, reward_config.kernel),
+    one = make_predictor(SceneReward.from_config(reward_config),
                          TrajectoryDecoder(n_future, decoder_config.hidden), grid, horizon, n_samples, ks, single_guess)
     return jax.jit(jax.vmap(one, in_axes=(None, None, 0, 0, 0, 0)))
 
