@@ -108,3 +108,31 @@ def test_policy_delay_updates_actor_once_per_group():
     state, _ = agent.update(state, batch, stats)
     assert int(state.actor_opt[0].count) == 2   # 4 critic steps / delay 2
     assert int(state.critic_opt[0].count) == 4
+
+
+def test_critic_warmup_steps_the_critic_and_its_target_only():
+    """``update_critic``: n critic steps, each followed by eq. 15 on the critic's target with tau; the actor, its
+    target and its optimiser are untouched; a constant reward of 1 pulls Q towards 1 / (1 - gamma)."""
+    cfg = AgentConfig(hidden=(8,), td3=True, gamma=0.5, tau=0.1, batch_size=16, critic_lr=1e-2)
+    agent = DDPG(cfg, obs_dim=2, low=-np.ones(1), high=np.ones(1), reward_fn=lambda p, o, a, n: jnp.ones(o.shape[:-1]))
+    state = agent.init(jax.random.key(0))
+    before = jax.device_get(state)
+    rng = np.random.default_rng(0)
+    shape = (300, 16)
+    batch = {"obs": rng.normal(size=shape + (2,)).astype(np.float32), "actions": rng.uniform(-1, 1, shape + (1,)).astype(np.float32),
+             "rewards": np.zeros(shape, np.float32), "next_obs": rng.normal(size=shape + (2,)).astype(np.float32),
+             "terminated": np.zeros(shape, np.float32)}
+    stats = (np.zeros(2, np.float32), np.ones(2, np.float32))
+    one = jax.tree.map(lambda x: x[:1], batch)
+    after_one, _ = agent.update_critic(jax.tree.map(jnp.copy, before), one, stats)
+    for a, online, target in zip(*(jax.tree.leaves(t) for t in (after_one.critic_target, after_one.critic_params,
+                                                                  before.critic_target))):
+        np.testing.assert_allclose(np.asarray(a), 0.1 * np.asarray(online) + 0.9 * np.asarray(target), rtol=1e-5, atol=1e-7)
+    state, metrics = agent.update_critic(state, batch, stats)
+    assert int(state.critic_opt[0].count) == 300 and int(state.actor_opt[0].count) == 0
+    for name in ("actor_params", "actor_target"):
+        for a, b in zip(jax.tree.leaves(getattr(state, name)), jax.tree.leaves(getattr(before, name))):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    q = agent.critic.apply(state.critic_params, jnp.asarray(batch["obs"][0]), jnp.asarray(batch["actions"][0]))
+    q_before = agent.critic.apply(before.critic_params, jnp.asarray(batch["obs"][0]), jnp.asarray(batch["actions"][0]))
+    assert abs(float(q.mean()) - 2.0) < 0.5 < abs(float(q_before.mean()) - 2.0)  # 1 / (1 - 0.5) = 2

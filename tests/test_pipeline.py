@@ -267,6 +267,34 @@ def test_warm_start_copies_the_generators_actor_critic_and_pretrains_r_phi(tmp_p
     assert any(not np.allclose(a, b) for a, b in zip(jax.tree.leaves(reward_params), jax.tree.leaves(fresh)))
 
 
+def test_critic_warmup_refits_the_copied_critic_before_pi_k_acts(tmp_path, monkeypatch):
+    from acganirl.rl.learner import Learner
+
+    seen = {}
+    original_run = Learner.run
+
+    def run(self):
+        if self.run_dir is not None and self.run_dir.path.name == "irl" and "irl" not in seen:
+            seen["irl"] = (jax.device_get(self.state), self.counter.count)
+        return original_run(self)
+
+    monkeypatch.setattr(Learner, "run", run)
+    config = tiny("ac-gan-irl", warm_start=True, critic_warmup_steps=1_500)
+    config = config.replace(maxent=dataclasses.replace(config.maxent, warmup_steps=30, steps_per_update=10))
+    pipeline = Pipeline(config, tmp_path / "run")
+    summary = pipeline.run()
+    state, count = seen["irl"]
+    generator = pipeline.generator.state
+    for a, b in zip(jax.tree.leaves(state.actor_params), jax.tree.leaves(generator.actor_params)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))  # the actor is still the generator's
+    assert any(not np.allclose(a, b) for a, b in zip(jax.tree.leaves(state.critic_params),
+                                                      jax.tree.leaves(generator.critic_params)))
+    assert int(state.critic_opt[0].count) == 1_500 and int(state.actor_opt[0].count) == 0
+    assert count == 600 + 300 and summary["interactions"]["total"] == 1_800  # the warm-up takes no env step
+    with pytest.raises(UserError, match="set warm_start too"):
+        run_pipeline(tiny("ac-gan-irl", critic_warmup_steps=10), tmp_path / "refused")
+
+
 def test_warm_start_needs_matching_actor_critics(tmp_path):
     config = tiny("ac-gan-irl", warm_start=True)
     config = config.replace(policy=config.policy.replace(agent=dataclasses.replace(config.policy.agent, td3=True)))

@@ -208,6 +208,8 @@ class Pipeline:
         (532 -> -555). r_phi then takes ``maxent.warmup_steps`` steps on D_exp + D_vir against the
         generator's buffer (samples of earlier policies, each with its stored density), so that pi_k's
         first updates follow a reward that already tells the demonstrations from the generator's pairs.
+        With ``critic_warmup_steps``, the copied critic is then fitted to r_phi on the generator's buffer before
+        the actor takes a step.
         """
         generator = self.generator
         copy = lambda tree: jax.tree.map(jax.numpy.copy, tree)  # noqa: E731
@@ -227,6 +229,8 @@ class Pipeline:
             self.reward.update(generator.buffer, generator.behaviour_log_prob)
         self.reward.restart_average()
         learner.reward_params = self.reward.params
+        if self.config.critic_warmup_steps:
+            learner.warm_up_critic(self.config.critic_warmup_steps, generator.buffer)
 
     def run_bc(self) -> None:
         """Behaviour cloning on D_exp, evaluated once (no interactions)."""

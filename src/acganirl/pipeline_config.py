@@ -81,6 +81,11 @@ class PipelineConfig:
     generator's (transitions already counted in the generator phase) and it skips the random-action phase
     (``learning_starts`` 0), acting with the copied policy from its first step. Without it, pi_k's first
     ``policy.learning_starts`` steps are uniformly random and its first updates see only those."""
+    critic_warmup_steps: int = 0
+    """With ``warm_start``, critic-only gradient steps of pi_k on its starting replay, relabelled with r_phi,
+    before its first environment step: the copied critic was fitted to the generator's reward, whose scale
+    differs (Walker2d-v5: Q about 16 under D's reward, about 300 under r_phi's), and the actor otherwise
+    follows it while it is refitted. No interactions; the actor is unchanged."""
     bc: BCConfig = field(default_factory=BCConfig)
     """bc: the regression."""
 
@@ -104,6 +109,10 @@ def check_pipeline_config(config: PipelineConfig) -> None:
         raise UserError("warm_start needs the same actor-critic settings (generator.agent and policy.agent)")
     if config.warm_start_replay and not config.warm_start:
         raise UserError("warm_start_replay continues a warm start: set warm_start too")
+    if config.critic_warmup_steps < 0:
+        raise UserError(f"critic_warmup_steps must be non-negative, got {config.critic_warmup_steps}")
+    if config.critic_warmup_steps and not config.warm_start:
+        raise UserError("critic_warmup_steps refits a warm-started critic: set warm_start too")
     if algo.has_irl_phase and config.policy.noise != "gaussian":
         raise UserError("the MaxEnt phase needs action densities: policy.noise must be 'gaussian'")
 

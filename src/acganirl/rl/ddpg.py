@@ -81,6 +81,7 @@ class DDPG:
         self.critic_tx = optax.adam(config.critic_lr)
         self.act = jax.jit(self._act)
         self.update = jax.jit(self._update, donate_argnums=0)
+        self.update_critic = jax.jit(self._update_critic, donate_argnums=0)
 
     # --- construction -----------------------------------------------------------
     def init(self, key: jax.Array) -> ActorCriticState:
@@ -162,6 +163,20 @@ class DDPG:
                 state, metrics = self._critic_step(state, minibatch, obs_stats)
             state, actor_loss = self._actor_step(state, minibatch, obs_stats)
             return state, dict(metrics, actor_loss=actor_loss)
+
+        state, metrics = jax.lax.scan(scan_step, state, batch, unroll=self.config.scan_unroll)
+        return state, jax.tree.map(jnp.mean, metrics)
+
+    def _update_critic(self, state: ActorCriticState, batch, obs_stats, reward_params=None):
+        """Critic steps only (eq. 12), each followed by a soft update of the critic's target (eq. 15), over
+        ``batch`` with leading dims (n, batch_size); the actor and its target are left as they are. Fits a
+        copied critic to a new reward before the actor follows it (``PipelineConfig.critic_warmup_steps``)."""
+        if self.reward_fn is not None:
+            batch = dict(batch, rewards=self.reward_fn(reward_params, batch["obs"], batch["actions"], batch["next_obs"]))
+
+        def scan_step(state, minibatch):
+            state, metrics = self._critic_step(state, minibatch, obs_stats)
+            return state.replace(critic_target=soft_update(state.critic_params, state.critic_target, self.config.tau)), metrics
 
         state, metrics = jax.lax.scan(scan_step, state, batch, unroll=self.config.scan_unroll)
         return state, jax.tree.map(jnp.mean, metrics)

@@ -359,6 +359,18 @@ class Learner:
         self._host_actor = self._online_actor = None
         return metrics
 
+    def warm_up_critic(self, n_steps: int, buffer: ReplayBuffer | None = None, chunk: int = 1_000) -> dict:
+        """``n_steps`` critic-only gradient steps on ``buffer`` (default: this learner's replay), relabelled with the current learned reward, in
+        jitted calls of ``chunk`` steps (:meth:`~acganirl.rl.ddpg.DDPG.update_critic`); the actor is unchanged
+        and no environment step is taken. Returns the last call's mean losses."""
+        metrics = {}
+        for done in range(0, n_steps, chunk):
+            batch = (buffer or self.buffer).sample(self.rng, (min(chunk, n_steps - done), self.agent.config.batch_size))
+            with self.profile.time("policy_update"):
+                self.state, metrics = self.agent.update_critic(self.state, batch, self.normalizer.stats(),
+                                                               self.reward_params)
+        return {k: float(v) for k, v in jax.device_get(metrics).items()}
+
     def evaluate_and_log(self) -> dict:
         cfg = self.config
         with self.profile.time("evaluation"):
