@@ -275,7 +275,7 @@ def test_critic_warmup_refits_the_copied_critic_before_pi_k_acts(tmp_path, monke
 
     def run(self):
         if self.run_dir is not None and self.run_dir.path.name == "irl" and "irl" not in seen:
-            seen["irl"] = (jax.device_get(self.state), self.counter.count)
+            seen["irl"] = (jax.device_get(self.state), self.counter.count, self.wall_time_before)
         return original_run(self)
 
     monkeypatch.setattr(Learner, "run", run)
@@ -283,7 +283,8 @@ def test_critic_warmup_refits_the_copied_critic_before_pi_k_acts(tmp_path, monke
     config = config.replace(maxent=dataclasses.replace(config.maxent, warmup_steps=30, steps_per_update=10))
     pipeline = Pipeline(config, tmp_path / "run")
     summary = pipeline.run()
-    state, count = seen["irl"]
+    state, count, clock = seen["irl"]
+    assert clock > 0  # the warm start's seconds are on the IRL phase's clock
     generator = pipeline.generator.state
     for a, b in zip(jax.tree.leaves(state.actor_params), jax.tree.leaves(generator.actor_params)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))  # the actor is still the generator's

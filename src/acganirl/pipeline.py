@@ -212,6 +212,7 @@ class Pipeline:
         the actor takes a step.
         """
         generator = self.generator
+        start = time.perf_counter()
         copy = lambda tree: jax.tree.map(jax.numpy.copy, tree)  # noqa: E731
         g = generator.state
         actor, actor_target = g.actor_params, g.actor_target
@@ -225,12 +226,14 @@ class Pipeline:
         if self.config.warm_start_replay:  # pi_k's replay begins with the generator's, room for its own after it
             capacity = min(learner.config.buffer_size, generator.buffer.size + learner.config.total_steps)
             learner.buffer = ReplayBuffer.from_state_dict(generator.buffer.state_dict()).resized(capacity)  # a copy
-        for _ in range(-(-self.config.maxent.warmup_steps // self.config.maxent.steps_per_update)):
-            self.reward.update(generator.buffer, generator.behaviour_log_prob)
+        with learner.profile.time("reward_update"):
+            for _ in range(-(-self.config.maxent.warmup_steps // self.config.maxent.steps_per_update)):
+                self.reward.update(generator.buffer, generator.behaviour_log_prob)
         self.reward.restart_average()
         learner.reward_params = self.reward.params
         if self.config.critic_warmup_steps:
             learner.warm_up_critic(self.config.critic_warmup_steps, generator.buffer)
+        learner.wall_time_before += time.perf_counter() - start  # the warm start is part of the IRL phase's clock
 
     def run_bc(self) -> None:
         """Behaviour cloning on D_exp, evaluated once (no interactions)."""
