@@ -5,6 +5,7 @@ import dataclasses
 import json
 import subprocess
 import sys
+import time
 
 import gymnasium as gym
 import jax
@@ -278,7 +279,16 @@ def test_critic_warmup_refits_the_copied_critic_before_pi_k_acts(tmp_path, monke
             seen["irl"] = (jax.device_get(self.state), self.counter.count, self.wall_time_before)
         return original_run(self)
 
+    original_warm_up = Learner.warm_up_critic
+
+    def warm_up(self, *args, **kwargs):
+        before, start = self.profile.seconds["policy_update"], time.perf_counter()
+        out = original_warm_up(self, *args, **kwargs)
+        seen["warm-up"] = (time.perf_counter() - start, self.profile.seconds["policy_update"] - before)
+        return out
+
     monkeypatch.setattr(Learner, "run", run)
+    monkeypatch.setattr(Learner, "warm_up_critic", warm_up)
     config = tiny("ac-gan-irl", warm_start=True, critic_warmup_steps=1_500)
     config = config.replace(maxent=dataclasses.replace(config.maxent, warmup_steps=30, steps_per_update=10))
     pipeline = Pipeline(config, tmp_path / "run")
@@ -292,6 +302,8 @@ def test_critic_warmup_refits_the_copied_critic_before_pi_k_acts(tmp_path, monke
                                                       jax.tree.leaves(generator.critic_params)))
     assert int(state.critic_opt[0].count) == 1_500 and int(state.actor_opt[0].count) == 0
     assert count == 600 + 300 and summary["interactions"]["total"] == 1_800  # the warm-up takes no env step
+    elapsed, profiled = seen["warm-up"]
+    assert profiled >= 0.8 * elapsed  # the profile holds the warm-up's compute, not only its dispatch
     with pytest.raises(UserError, match="set warm_start too"):
         run_pipeline(tiny("ac-gan-irl", critic_warmup_steps=10), tmp_path / "refused")
 

@@ -369,7 +369,8 @@ class Learner:
             with self.profile.time("policy_update"):
                 self.state, metrics = self.agent.update_critic(self.state, batch, self.normalizer.stats(),
                                                                self.reward_params)
-        return {k: float(v) for k, v in jax.device_get(metrics).items()}
+                metrics = jax.device_get(metrics)  # waits for the call: the profile times its work, not its dispatch
+        return {k: float(v) for k, v in metrics.items()}
 
     def evaluate_and_log(self) -> dict:
         cfg = self.config
