@@ -119,9 +119,12 @@ def _components(net, params, batch, horizon: int, repeats: int) -> dict:
     conv_dw = jax.jit(lambda x, w, g: jax.vjp(lambda w: conv(x, w), w)[1](g)[0])
     big = jnp.ones((4096, 4096), jnp.float32)
     matmul = jax.jit(lambda a: a @ a)
-    parts = {"encoder forward": (maps, (params, inputs)), "encoder forward and backward": (encoder_grad, (params, inputs)),
-             "planner loss and gradient": (planner_grad, (path, goal)), "conv 32->32 forward": (jax.jit(conv), (x, w)),
-             "conv 32->32 input gradient": (conv_dx, (x, w, out)), "conv 32->32 weight gradient": (conv_dw, (x, w, out)),
+    parts = {"encoder forward": (maps, (params, inputs)),
+             "encoder forward and backward": (encoder_grad, (params, inputs)),
+             "planner loss and gradient": (planner_grad, (path, goal)),
+             "conv 32->32 forward": (jax.jit(conv), (x, w)),
+             "conv 32->32 input gradient": (conv_dx, (x, w, out)),
+             "conv 32->32 weight gradient": (conv_dw, (x, w, out)),
              "matmul 4096^3": (matmul, (big,))}
     ms = {}
     for name, (fn, args) in parts.items():

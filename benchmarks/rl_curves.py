@@ -6,10 +6,10 @@
         --out benchmarks/results/walker2d-td3-curves
 
 Each ``--run`` is ``LABEL=CSV`` with columns ``interactions`` and ``eval_return_mean`` (a learner's
-``metrics.csv``, or ``peer_curve.py``'s output). The published curve, drawn when ``--published-env`` is given, is the mean and
-std over seeds of ``--published`` (default: TD3's original curves, Fujimoto et al. 2018,
-``results/published/``). The table gives each curve at ``--at`` interactions (the evaluation at or just
-before).
+``metrics.csv``, or ``peer_curve.py``'s output). The published curve, drawn when ``--published-env`` is
+given, is the mean and std over seeds of ``--published`` (default: TD3's original curves, Fujimoto et al.
+2018, ``results/published/``). The table gives each curve at ``--at`` interactions (the evaluation at or
+just before).
 """
 
 import argparse
@@ -60,7 +60,8 @@ def main():
     if args.published_env is not None:
         px, pmean, pstd, seeds = read_published(args.published, args.published_env)
         keep = px <= last + 1
-        ax.plot(px[keep], pmean[keep], color="black", lw=1.5, label=f"published TD3 ({args.published_env}, mean of {seeds})")
+        ax.plot(px[keep], pmean[keep], color="black", lw=1.5,
+                label=f"published TD3 ({args.published_env}, mean of {seeds})")
         ax.fill_between(px[keep], (pmean - pstd)[keep], (pmean + pstd)[keep], color="black", alpha=0.12, lw=0,
                         label="+- std")
     for label, x, y in runs:

@@ -119,7 +119,8 @@ def test_critic_warmup_steps_the_critic_and_its_target_only():
     before = jax.device_get(state)
     rng = np.random.default_rng(0)
     shape = (300, 16)
-    batch = {"obs": rng.normal(size=shape + (2,)).astype(np.float32), "actions": rng.uniform(-1, 1, shape + (1,)).astype(np.float32),
+    batch = {"obs": rng.normal(size=shape + (2,)).astype(np.float32),
+             "actions": rng.uniform(-1, 1, shape + (1,)).astype(np.float32),
              "rewards": np.zeros(shape, np.float32), "next_obs": rng.normal(size=shape + (2,)).astype(np.float32),
              "terminated": np.zeros(shape, np.float32)}
     stats = (np.zeros(2, np.float32), np.ones(2, np.float32))
@@ -127,7 +128,8 @@ def test_critic_warmup_steps_the_critic_and_its_target_only():
     after_one, _ = agent.update_critic(jax.tree.map(jnp.copy, before), one, stats)
     for a, online, target in zip(*(jax.tree.leaves(t) for t in (after_one.critic_target, after_one.critic_params,
                                                                   before.critic_target))):
-        np.testing.assert_allclose(np.asarray(a), 0.1 * np.asarray(online) + 0.9 * np.asarray(target), rtol=1e-5, atol=1e-7)
+        np.testing.assert_allclose(np.asarray(a), 0.1 * np.asarray(online) + 0.9 * np.asarray(target),
+                                   rtol=1e-5, atol=1e-7)
     state, metrics = agent.update_critic(state, batch, stats)
     assert int(state.critic_opt[0].count) == 300 and int(state.actor_opt[0].count) == 0
     for name in ("actor_params", "actor_target"):

@@ -16,7 +16,7 @@ from acganirl.forecast.experiment import DEFAULT_SCENE_FILE, DEFAULT_EXTENTS
 from acganirl.forecast.grid import END, GridSpec, expert_path, padded_expert_paths, padded_plans, path_actions
 from acganirl.forecast.metrics import (constant_velocity_forecast, ctrv_forecast, forecast_metrics, manoeuvres,
                                        offroad_rate)
-from acganirl.forecast.model import RewardTrainConfig, SceneReward, train_reward
+from acganirl.forecast.model import RewardTrainConfig, SceneReward, check_reward_config, train_reward
 from acganirl.forecast.planning import expected_visitation, plan_log_likelihood, sample_plans, soft_q_values
 from acganirl.forecast.predict import SINGLE_GUESSES, kmeans, single_guesses
 from acganirl.forecast.scenes import (heading_from_past, load_scene_splits, save_scene_splits, to_target_frame,
@@ -81,6 +81,9 @@ def test_pointwise_layers_shrink_the_encoders_reach():
         changed = bool(jnp.abs(path[4, 4] - path2[4, 4]) + jnp.abs(goal[4, 4] - goal2[4, 4]) > 1e-6)
         assert changed == reaches
         assert not np.allclose(path[4, 5], path2[4, 5])  # a neighbour of the moved cell sees it either way
+    for bad in (-1, 3):
+        with pytest.raises(UserError, match="pointwise_layers must be between 0 and the 2 layers"):
+            check_reward_config(RewardTrainConfig(widths=(8, 8), pointwise_layers=bad))
 
 
 def test_soft_values_by_hand_on_two_by_two():

@@ -41,7 +41,7 @@ from acganirl.errors import UserError
 from acganirl.forecast.decoder import DecoderConfig, train_decoder
 from acganirl.forecast.features import channel_names, check_input_groups, scene_inputs
 from acganirl.forecast.grid import GridSpec, expert_path, futures_inside, padded_expert_paths
-from acganirl.forecast.model import RewardTrainConfig, train_reward
+from acganirl.forecast.model import RewardTrainConfig, check_reward_config, train_reward
 from acganirl.forecast.scenes import SPLITS, SceneSet, load_scene_splits, split_by_episode
 from acganirl.forecast.virtual import VirtualConfig, virtual_plans
 from acganirl.rundir import RunDir, atomic_write_bytes, write_json
@@ -216,6 +216,7 @@ def grid_for(config: ForecastConfig, scenes: SceneSet) -> GridSpec:
 def train_run(config: ForecastConfig, run_dir: Path, resume: bool = False, log=print) -> dict:
     """Train the reward (and virtual plans, and the decoder) of one run; write the run directory."""
     check_input_groups(config.drop_inputs)  # before anything is read or written
+    check_reward_config(config.reward)
     start = time.perf_counter()
     splits = load_splits(config.data, config.seed)
     train, val = splits["train"], splits["val"]

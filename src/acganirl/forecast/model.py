@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from acganirl.errors import NonFiniteLoss
+from acganirl.errors import NonFiniteLoss, UserError
 from acganirl.forecast.planning import plan_log_likelihood
 from acganirl.optim import apply_gradients
 from acganirl.rundir import CsvLog
@@ -79,7 +79,8 @@ class SceneReward(nn.Module):
         x = inputs
         spatial = len(self.widths) - self.pointwise_layers
         for i, width in enumerate(self.widths):
-            layer = PatchConv(width, self.kernel, name=f"Dense_{i}") if i < spatial else nn.Dense(width, name=f"Dense_{i}")
+            name = f"Dense_{i}"
+            layer = PatchConv(width, self.kernel, name=name) if i < spatial else nn.Dense(width, name=name)
             x = nn.relu(layer(x))
         out = nn.Dense(2, name=f"Dense_{len(self.widths)}")(x)
         return out[..., 0], out[..., 1]
@@ -108,6 +109,13 @@ class RewardTrainConfig:
     """Epochs without a lower validation NLL before training stops (0: run every epoch). On the highway-env set
     the validation NLL was lowest at epoch 50 (2.18) and training stopped after epoch 70 (2.39)."""
     seed: int = 0
+
+
+def check_reward_config(config: RewardTrainConfig) -> None:
+    """One-line errors for encoder settings a run cannot use."""
+    if not 0 <= config.pointwise_layers <= len(config.widths):
+        raise UserError(f"reward.pointwise_layers must be between 0 and the {len(config.widths)} layers of "
+                        f"reward.widths, got {config.pointwise_layers}")
 
 
 def make_loss(net: SceneReward, horizon: int):

@@ -148,13 +148,18 @@ class DDPG:
             loss,
         )
 
+    def _relabelled(self, batch, reward_params):
+        """The batch with the learned reward in place of the stored one, when the agent has a ``reward_fn``."""
+        if self.reward_fn is None:
+            return batch
+        return dict(batch, rewards=self.reward_fn(reward_params, batch["obs"], batch["actions"], batch["next_obs"]))
+
     def _update(self, state: ActorCriticState, batch, obs_stats, reward_params=None):
         """Run ``n`` scan steps over ``batch`` with leading dims (n, actor_every, batch_size).
 
         Returns the new state and the mean losses over the call.
         """
-        if self.reward_fn is not None:
-            batch = dict(batch, rewards=self.reward_fn(reward_params, batch["obs"], batch["actions"], batch["next_obs"]))
+        batch = self._relabelled(batch, reward_params)
 
         def scan_step(state, group):
             metrics = None
@@ -171,12 +176,12 @@ class DDPG:
         """Critic steps only (eq. 12), each followed by a soft update of the critic's target (eq. 15), over
         ``batch`` with leading dims (n, batch_size); the actor and its target are left as they are. Fits a
         copied critic to a new reward before the actor follows it (``PipelineConfig.critic_warmup_steps``)."""
-        if self.reward_fn is not None:
-            batch = dict(batch, rewards=self.reward_fn(reward_params, batch["obs"], batch["actions"], batch["next_obs"]))
+        batch = self._relabelled(batch, reward_params)
 
         def scan_step(state, minibatch):
             state, metrics = self._critic_step(state, minibatch, obs_stats)
-            return state.replace(critic_target=soft_update(state.critic_params, state.critic_target, self.config.tau)), metrics
+            target = soft_update(state.critic_params, state.critic_target, self.config.tau)
+            return state.replace(critic_target=target), metrics
 
         state, metrics = jax.lax.scan(scan_step, state, batch, unroll=self.config.scan_unroll)
         return state, jax.tree.map(jnp.mean, metrics)

@@ -360,12 +360,13 @@ class Learner:
         return metrics
 
     def warm_up_critic(self, n_steps: int, buffer: ReplayBuffer | None = None, chunk: int = 1_000) -> dict:
-        """``n_steps`` critic-only gradient steps on ``buffer`` (default: this learner's replay), relabelled with the current learned reward, in
-        jitted calls of ``chunk`` steps (:meth:`~acganirl.rl.ddpg.DDPG.update_critic`); the actor is unchanged
-        and no environment step is taken. Returns the last call's mean losses."""
+        """``n_steps`` critic-only gradient steps on ``buffer`` (default: this learner's replay), relabelled with
+        the current learned reward, in jitted calls of ``chunk`` steps (:meth:`~acganirl.rl.ddpg.DDPG.update_critic`);
+        the actor is unchanged and no environment step is taken. Returns the last call's mean losses."""
+        buffer = self.buffer if buffer is None else buffer
         metrics = {}
         for done in range(0, n_steps, chunk):
-            batch = (buffer or self.buffer).sample(self.rng, (min(chunk, n_steps - done), self.agent.config.batch_size))
+            batch = buffer.sample(self.rng, (min(chunk, n_steps - done), self.agent.config.batch_size))
             with self.profile.time("policy_update"):
                 self.state, metrics = self.agent.update_critic(self.state, batch, self.normalizer.stats(),
                                                                self.reward_params)
