@@ -101,6 +101,13 @@ TUNED = {
         ppo=dict(batch_size=64, clip_range=0.1, ent_coef=3.992371122209408e-06, gae_lambda=0.95, gamma=0.95,
                  learning_rate=0.00026250519057717037, max_grad_norm=0.8, n_epochs=5, vf_coef=0.11483689492120866),
         gail=dict(demo_batch_size=8192, gen_replay_buffer_capacity=512, n_disc_updates_per_round=8)),
+    # imitation has no tuned configuration for InvertedPendulum: Stable-Baselines3 PPO's defaults (2,048-step
+    # rollouts, minibatch 64, 10 epochs, lr 3e-4, 64x64 tanh MLP) and Hopper's discriminator settings.
+    "InvertedPendulum": dict(
+        policy="mlp64tanh", rollout=2048,
+        ppo=dict(batch_size=64, clip_range=0.2, ent_coef=0.0, gae_lambda=0.95, gamma=0.99, learning_rate=3e-4,
+                 max_grad_norm=0.5, n_epochs=10, vf_coef=0.5),
+        gail=dict(demo_batch_size=128, gen_replay_buffer_capacity=2048, n_disc_updates_per_round=8)),
     "Ant": dict(
         policy="ff32", rollout=16384,
         ppo=dict(batch_size=16, clip_range=0.3, ent_coef=0.008871887607426377, gae_lambda=0.8, gamma=0.995,
@@ -209,11 +216,13 @@ def main():
         raise SystemExit(f"demonstrations have obs/action widths {transitions.obs.shape[1]}/{transitions.acts.shape[1]}"
                          f", {env_id} has {obs_dim}/{act_dim}")
     print(f"# {note}; set {set_name}, episodes {chosen} ({len(transitions)} transitions); "
-          f"GAIL settings of imitation's gail_seals_{family.lower()} config: {json.dumps(hp)}", flush=True)
+          f"GAIL settings for {family} (see TUNED): {json.dumps(hp)}", flush=True)
 
     venv = make_vec_env(env_id, rng=np.random.default_rng(args.seed), n_envs=N_ENVS, parallel=args.subproc)
     if hp["policy"] == "mlp64relu":
         policy, net = "MlpPolicy", dict(activation_fn=torch.nn.ReLU, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+    elif hp["policy"] == "mlp64tanh":
+        policy, net = "MlpPolicy", {}  # SB3's default: 64x64, tanh
     else:
         policy, net = FeedForward32Policy, {}
     policy_kwargs = dict(net, features_extractor_class=NormalizeFeaturesExtractor,

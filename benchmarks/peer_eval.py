@@ -14,8 +14,9 @@ EVAL_SEED_OFFSET = 1_000_000
 
 
 def evaluation_row(model, env, episodes: int, seed: int, interactions: int, t0: float) -> dict:
-    """interactions, eval_return_mean, eval_return_std, wall_time_s of ``model.predict`` (an SB3 model)."""
-    returns = []
+    """interactions, eval_return_mean, eval_return_std, wall_time_s (since ``t0``, this evaluation included) and
+    eval_s (this evaluation's own seconds) of ``model.predict`` (an SB3 model)."""
+    start, returns = time.perf_counter(), []
     for i in range(episodes):
         obs, _ = env.reset(seed=EVAL_SEED_OFFSET + seed + i)
         done, total = False, 0.0
@@ -26,7 +27,8 @@ def evaluation_row(model, env, episodes: int, seed: int, interactions: int, t0: 
             done = terminated or truncated
         returns.append(total)
     return {"interactions": interactions, "eval_return_mean": float(np.mean(returns)),
-            "eval_return_std": float(np.std(returns)), "wall_time_s": round(time.perf_counter() - t0, 1)}
+            "eval_return_std": float(np.std(returns)), "wall_time_s": round(time.perf_counter() - t0, 1),
+            "eval_s": round(time.perf_counter() - start, 2)}
 
 
 def write_rows(path, rows: list[dict]) -> None:

@@ -20,7 +20,7 @@ def bench(
     """Run a suite of (algorithm x env x seed x setting) runs, reusing runs already made, and write its report.
 
     Args:
-        suite: a built-in suite: paper, lr or smoke.
+        suite: a built-in suite: paper, lr, smoke or few-demo.
         suite_file: a suite of your own, TOML or JSON (fields of acganirl.bench.suites.Suite).
         out: the results directory: report.md, figures, CSVs, links to the runs (default results/SUITE).
         runner: local (worker processes) or ray (Ray tasks).
