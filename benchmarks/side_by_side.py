@@ -15,7 +15,8 @@ machine with nothing else running: say so beside the table.
 Writes ``side_by_side.csv`` (one row per run, with its whole wall time and the share of it spent evaluating:
 ``profile.json`` for acganirl, the ``eval_s`` column for a peer), ``side_by_side.md`` (one row per method and
 task: runs that reached the expert, the median and mean +- std of interactions and of wall seconds to it over
-those, and the final return) and ``side_by_side.png`` (per task, every run's evaluations against interactions
+those, the final return, and a peer's return at acganirl's budget: its evaluation at or just before the
+largest ``interactions_total`` of acganirl's runs of the task) and ``side_by_side.png`` (per task, every run's evaluations against interactions
 and against wall seconds; acganirl's from its row's phase of ``metrics.csv``).
 """
 
@@ -55,7 +56,8 @@ def acganirl_runs(bench_out: Path, rows: set[str] | None) -> list[dict]:
                     "seed": int(r["seed"]), "expert_return": float(r["expert_return"]),
                     "interactions_to_expert": int(float(r["interactions_to_expert"])) if reached else None,
                     "wall_s_to_expert": float(r["wall_s_to_expert"]) if reached and r["wall_s_to_expert"] else None,
-                    "final_return": float(r["final_return"]), "wall_s_total": wall,
+                    "final_return": float(r["final_return"]), "interactions_total": int(float(r["interactions_total"])),
+                    "return_at_acganirl_budget": float(r["final_return"]), "wall_s_total": wall,
                     "eval_share": evaluation_seconds(run_dir) / wall if wall else None,
                     "curve": acganirl_curve(run_dir, r["row"])})
     return out
@@ -81,7 +83,7 @@ def acganirl_curve(run_dir: Path, row: str) -> list[tuple[float, float, float]]:
             and m.get("wall_time_s") not in ("", None)]
 
 
-def peer_runs(folder: Path, expert: dict[str, float]) -> list[dict]:
+def peer_runs(folder: Path, expert: dict[str, float], budget: dict[str, int]) -> list[dict]:
     out = []
     for path in sorted(folder.glob("*.csv")):
         match = PEER_FILE.match(path.name)
@@ -98,12 +100,20 @@ def peer_runs(folder: Path, expert: dict[str, float]) -> list[dict]:
                     "interactions_to_expert": int(float(first["interactions"])) if first else None,
                     "wall_s_to_expert": float(first["wall_time_s"]) if first else None,
                     "final_return": float(curve[-1]["eval_return_mean"]),
+                    "interactions_total": int(float(curve[-1]["interactions"])),
+                    "return_at_acganirl_budget": return_at(curve, budget[env if env in budget else env.replace("-v4", "-v5")]),
                     "wall_s_total": float(curve[-1]["wall_time_s"]),
                     "eval_share": (sum(float(c["eval_s"]) for c in curve) / float(curve[-1]["wall_time_s"])
                                    if "eval_s" in curve[0] else None),
                     "curve": [(float(c["interactions"]), float(c["eval_return_mean"]), float(c["wall_time_s"]))
                               for c in curve]})
     return out
+
+
+def return_at(curve: list[dict], interactions: int) -> float | None:
+    """The evaluation at or just before ``interactions`` (None if the curve starts after it)."""
+    before = [c for c in curve if float(c["interactions"]) <= interactions]
+    return float(before[-1]["eval_return_mean"]) if before else None
 
 
 def plot(runs: list[dict], path: Path) -> None:
@@ -148,9 +158,12 @@ def summary_rows(runs: list[dict]) -> list[list[str]]:
         walls = [r["wall_s_to_expert"] for r in reached if r["wall_s_to_expert"] is not None]
         finals = [r["final_return"] for r in group]
         shares = [r["eval_share"] for r in group if r["eval_share"] is not None]
+        at_budget = [r["return_at_acganirl_budget"] for r in group if r["return_at_acganirl_budget"] is not None]
         table.append([key[0], key[1], f"{len(reached)}/{len(group)}",
                       spread([r["interactions_to_expert"] for r in reached]), spread(walls),
                       f"{np.mean(finals):.0f} +- {np.std(finals):.0f}",
+                      f"{np.mean(at_budget):.0f} +- {np.std(at_budget):.0f}" if at_budget else "-",
+                      f"{np.mean([r['interactions_total'] for r in group]):,.0f}",
                       f"{np.mean([r['wall_s_total'] for r in group]):,.0f}",
                       f"{np.mean(shares):.0%}" if shares else "-"])
     return table
@@ -165,7 +178,8 @@ def main() -> None:
     args = parser.parse_args()
     ours = acganirl_runs(args.bench_out, set(args.rows or []))
     expert = {r["env"]: r["expert_return"] for r in ours}
-    runs = ours + (peer_runs(args.peers, expert) if args.peers else [])
+    budget = {env: max(r["interactions_total"] for r in ours if r["env"] == env) for env in expert}
+    runs = ours + (peer_runs(args.peers, expert, budget) if args.peers else [])
     args.out.mkdir(parents=True, exist_ok=True)
     with open(args.out / "side_by_side.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, [k for k in runs[0] if k != "curve"], extrasaction="ignore")
@@ -173,7 +187,9 @@ def main() -> None:
         writer.writerows(runs)
     plot(runs, args.out / "side_by_side.png")
     header = ["task", "method", "reached", "interactions to expert: median (mean +- std, reached runs)",
-              "wall s to expert: median (mean +- std)", "final return", "wall s of the whole run (mean)",
+              "wall s to expert: median (mean +- std)", "final return",
+              "return at acganirl's budget (its final return for acganirl)", "interactions of the whole run (mean)",
+              "wall s of the whole run (mean)",
               "of it evaluating"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(row) + " |" for row in summary_rows(runs)]

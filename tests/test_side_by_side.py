@@ -38,10 +38,10 @@ def bench_out(tmp_path: Path) -> Path:
     write_csv(out / "runs.csv", [
         {"env": "Hopper-v5", "setting": "default", "row": "ac-gan-irl", "seed": 0, "status": "finished",
          "run_dir": str(run), "expert_return": 600.0, "interactions_to_expert": 6000, "wall_s_to_expert": 12.0,
-         "final_return": 700.0, "wall_time_s": 15.0},
+         "final_return": 700.0, "interactions_total": 10000, "wall_time_s": 15.0},
         {"env": "Hopper-v5", "setting": "default", "row": "irl", "seed": 1, "status": "failed",
          "run_dir": "", "expert_return": "", "interactions_to_expert": "", "wall_s_to_expert": "",
-         "final_return": "", "wall_time_s": ""}])
+         "final_return": "", "interactions_total": "", "wall_time_s": ""}])
     return out
 
 
@@ -64,11 +64,13 @@ def test_a_peer_reaches_the_expert_at_its_first_evaluation_at_or_above_acganirls
     assert (gail["env"], gail["expert_return"]) == ("Hopper-v4", "600.0")  # the -v5 run's target
     assert (gail["interactions_to_expert"], gail["wall_s_to_expert"]) == ("8192", "6.0")
     assert (gail["final_return"], gail["wall_s_total"]) == ("450.0", "10.0")
+    assert gail["return_at_acganirl_budget"] == "600.0"  # the evaluation at 8,192, the last at or before 10,000
     assert float(gail["eval_share"]) == 2.0 / 10.0
     assert (ours["interactions_to_expert"], ours["wall_s_to_expert"], ours["final_return"]) == ("6000", "12.0", "700.0")
     assert float(ours["eval_share"]) == 3.0 / 15.0  # every phase's evaluation seconds over the run's wall time
     table = (tmp_path / "result" / "side_by_side.md").read_text()
-    assert "| Hopper-v5 | gail | 1/1 | 8,192 (mean 8,192 +- 0) | 6 (mean 6 +- 0) | 450 +- 0 | 10 | 20% |" in table
+    assert ("| Hopper-v5 | gail | 1/1 | 8,192 (mean 8,192 +- 0) | 6 (mean 6 +- 0) | 450 +- 0 | 600 +- 0 | 12,288 | 10 "
+            "| 20% |") in table
     assert (tmp_path / "result" / "side_by_side.png").stat().st_size > 10_000
 
 
