@@ -16,8 +16,8 @@ Writes ``side_by_side.csv`` (one row per run, with its whole wall time and the s
 ``profile.json`` for acganirl, the ``eval_s`` column for a peer), ``side_by_side.md`` (one row per method and
 task: runs that reached the expert, the median and mean +- std of interactions and of wall seconds to it over
 those, the final return, and a peer's return at acganirl's budget: its evaluation at or just before the
-largest ``interactions_total`` of acganirl's runs of the task) and ``side_by_side.png`` (per task, every run's evaluations against interactions
-and against wall seconds; acganirl's from its row's phase of ``metrics.csv``).
+largest ``interactions_total`` of acganirl's runs of the task) and ``side_by_side.png`` (per task, every run's
+evaluations against interactions and against wall seconds; acganirl's from its row's phase of ``metrics.csv``).
 """
 
 from __future__ import annotations
@@ -37,6 +37,11 @@ import numpy as np  # noqa: E402
 from acganirl.bench.records import phase_of  # noqa: E402
 
 PEER_FILE = re.compile(r"^(?P<peer>[A-Za-z0-9_]+)-(?P<env>.+)-s(?P<seed>\d+)\.csv$")
+
+
+def task(env: str) -> str:
+    """The -v5 task a peer's -v4 run stands for (the peers' gymnasium has no -v5 MuJoCo tasks)."""
+    return env.replace("-v4", "-v5")
 
 
 def read_csv(path: Path) -> list[dict]:
@@ -90,7 +95,8 @@ def peer_runs(folder: Path, expert: dict[str, float], budget: dict[str, int]) ->
         if match is None:
             continue
         env = match["env"]
-        target = expert.get(env, expert.get(env.replace("-v4", "-v5")))
+        key = env if env in expert else task(env)
+        target = expert.get(key)
         if target is None:
             raise SystemExit(f"{path}: no acganirl run of {env} (or its -v5) gives the expert return")
         curve = read_csv(path)
@@ -101,7 +107,7 @@ def peer_runs(folder: Path, expert: dict[str, float], budget: dict[str, int]) ->
                     "wall_s_to_expert": float(first["wall_time_s"]) if first else None,
                     "final_return": float(curve[-1]["eval_return_mean"]),
                     "interactions_total": int(float(curve[-1]["interactions"])),
-                    "return_at_acganirl_budget": return_at(curve, budget[env if env in budget else env.replace("-v4", "-v5")]),
+                    "return_at_acganirl_budget": return_at(curve, budget[key]),
                     "wall_s_total": float(curve[-1]["wall_time_s"]),
                     "eval_share": (sum(float(c["eval_s"]) for c in curve) / float(curve[-1]["wall_time_s"])
                                    if "eval_s" in curve[0] else None),
@@ -118,12 +124,12 @@ def return_at(curve: list[dict], interactions: int) -> float | None:
 
 def plot(runs: list[dict], path: Path) -> None:
     """Per task, two panels: evaluation return against interactions and against wall seconds, one line per run."""
-    tasks = list(dict.fromkeys(r["env"].replace("-v4", "-v5") for r in runs))
+    tasks = list(dict.fromkeys(task(r["env"]) for r in runs))
     methods = list(dict.fromkeys(r["method"] for r in runs if r["curve"]))
     colours = {m: f"C{i}" for i, m in enumerate(methods)}
     fig, axes = plt.subplots(len(tasks), 2, figsize=(10, 3.2 * len(tasks)), squeeze=False)
-    for (ax_n, ax_t), task in zip(axes, tasks):
-        group = [r for r in runs if r["env"].replace("-v4", "-v5") == task]
+    for (ax_n, ax_t), name in zip(axes, tasks):
+        group = [r for r in runs if task(r["env"]) == name]
         for r in group:
             if not r["curve"]:
                 continue
@@ -134,8 +140,8 @@ def plot(runs: list[dict], path: Path) -> None:
         for ax in (ax_n, ax_t):
             ax.axhline(group[0]["expert_return"], color="k", ls="--", lw=0.8)
             ax.set_ylabel("evaluation return")
-        ax_n.set_title(f"{task}: return against interactions")
-        ax_t.set_title(f"{task}: return against wall seconds")
+        ax_n.set_title(f"{name}: return against interactions")
+        ax_t.set_title(f"{name}: return against wall seconds")
         ax_n.set_xlabel("interactions")
         ax_t.set_xlabel("wall seconds (evaluations included)")
         ax_n.legend(fontsize=8)
@@ -152,8 +158,8 @@ def spread(values) -> str:
 
 def summary_rows(runs: list[dict]) -> list[list[str]]:
     table = []
-    for key in dict.fromkeys((r["env"].replace("-v4", "-v5"), r["method"]) for r in runs):
-        group = [r for r in runs if (r["env"].replace("-v4", "-v5"), r["method"]) == key]
+    for key in dict.fromkeys((task(r["env"]), r["method"]) for r in runs):
+        group = [r for r in runs if (task(r["env"]), r["method"]) == key]
         reached = [r for r in group if r["interactions_to_expert"] is not None]
         walls = [r["wall_s_to_expert"] for r in reached if r["wall_s_to_expert"] is not None]
         finals = [r["final_return"] for r in group]
