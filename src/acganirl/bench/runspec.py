@@ -8,6 +8,7 @@ Progress bars are switched off (a field the key ignores).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import types
 import typing
 from dataclasses import dataclass
@@ -81,7 +82,7 @@ def apply_overrides(config, overrides: dict, where: str, prefix: str = ""):
     for name, value in _nest(overrides).items():
         path = prefix + name
         if name not in hints or name not in {f.name for f in dataclasses.fields(config)}:
-            raise UserError(f"{where}: unknown config field {path!r}")
+            raise UserError(f"{where}: unknown config field {path!r}{_suggestion(config, name, prefix)}")
         current = getattr(config, name)
         if dataclasses.is_dataclass(current):
             if not isinstance(value, dict):
@@ -90,6 +91,24 @@ def apply_overrides(config, overrides: dict, where: str, prefix: str = ""):
         else:
             changes[name] = _coerce(value, hints[name], path, where)
     return dataclasses.replace(config, **changes)
+
+
+def _field_paths(config, prefix: str = ""):
+    """Every dotted path to a leaf field of ``config``."""
+    for field in dataclasses.fields(config):
+        value = getattr(config, field.name)
+        if dataclasses.is_dataclass(value):
+            yield from _field_paths(value, prefix + field.name + ".")
+        else:
+            yield prefix + field.name
+
+
+def _suggestion(config, name: str, prefix: str) -> str:
+    """``" (did you mean 'a.b.name'?)"``: a field of that name deeper down, else the closest path, else nothing."""
+    paths = list(_field_paths(config, prefix))
+    nested = [p for p in paths if p.rsplit(".", 1)[-1] == name]
+    close = nested or difflib.get_close_matches(prefix + name, paths, n=1, cutoff=0.75)
+    return f" (did you mean {' or '.join(repr(p) for p in close)}?)" if close else ""
 
 
 def _nest(overrides: dict) -> dict:
