@@ -138,3 +138,16 @@ def test_critic_warmup_steps_the_critic_and_its_target_only():
     q = agent.critic.apply(state.critic_params, jnp.asarray(batch["obs"][0]), jnp.asarray(batch["actions"][0]))
     q_before = agent.critic.apply(before.critic_params, jnp.asarray(batch["obs"][0]), jnp.asarray(batch["actions"][0]))
     assert abs(float(q.mean()) - 2.0) < 0.5 < abs(float(q_before.mean()) - 2.0)  # 1 / (1 - 0.5) = 2
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_critic_members_equal_the_vmapped_ensemble(n):
+    from acganirl.nets import CriticEnsemble, critic_members
+
+    critic = CriticEnsemble((8, 8), n)
+    obs, act = jnp.asarray(np.random.default_rng(0).normal(size=(2, 5, 3)), jnp.float32)
+    params = critic.init(jax.random.key(1), obs, act[..., :2])
+    whole = np.asarray(critic.apply(params, obs, act[..., :2]))
+    assert whole.shape == (n, 5)
+    np.testing.assert_allclose(np.asarray(critic_members(critic, params, obs, act[..., :2])), whole, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(critic_members(critic, params, obs, act[..., :2], n=1)), whole[:1], rtol=1e-5, atol=1e-6)

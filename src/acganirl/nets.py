@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Sequence
 
 import flax.linen as nn
+import jax
 import jax.numpy as jnp
 
 
@@ -73,3 +74,17 @@ class CriticEnsemble(nn.Module):
             axis_size=self.n,
         )
         return ensemble(self.hidden)(obs, action)
+
+
+def critic_members(critic: CriticEnsemble, params, obs, action, n: int | None = None):
+    """Q of the first ``n`` members of ``critic`` (all by default), shape (n, ...), each applied as one plain
+    :class:`Critic` to its slice of the stacked parameters. Equal to ``critic.apply(params, obs, action)[:n]``,
+    and faster on XLA's CPU backend, which runs a vmapped pair of matmuls slower than two plain ones; the
+    actor's loss reads one member without computing the others."""
+    n = critic.n if n is None else n
+    if critic.n == 1:
+        return critic.apply(params, obs, action)
+    stacked = params["params"]["VmapCritic_0"]
+    plain = Critic(critic.hidden)
+    return jnp.stack([plain.apply({"params": jax.tree.map(lambda p, i=i: p[i], stacked)}, obs, action)
+                      for i in range(n)])

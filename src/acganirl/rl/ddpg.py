@@ -24,7 +24,7 @@ import optax
 from flax import struct
 
 from acganirl.config import AgentConfig
-from acganirl.nets import Actor, CriticEnsemble
+from acganirl.nets import Actor, CriticEnsemble, critic_members
 from acganirl.optim import apply_gradients
 from acganirl.rl.normalizer import normalize
 
@@ -115,16 +115,16 @@ class DDPG:
             noise = jax.random.normal(key, next_action.shape) * cfg.target_noise * half
             noise = jnp.clip(noise, -cfg.target_noise_clip * half, cfg.target_noise_clip * half)
             next_action = jnp.clip(next_action + noise, self.low, self.high)
-        next_q = self.critic.apply(state.critic_target, next_obs, next_action).min(axis=0)
+        next_q = critic_members(self.critic, state.critic_target, next_obs, next_action).min(axis=0)
         y = jax.lax.stop_gradient(td_target(batch["rewards"], batch["terminated"], next_q, cfg.gamma))
-        q = self.critic.apply(critic_params, obs, batch["actions"])
+        q = critic_members(self.critic, critic_params, obs, batch["actions"])
         per_critic = ((y[None] - q) ** 2).mean(axis=1)
         return per_critic.sum(), {"critic_loss": per_critic.mean(), "q_mean": q.mean()}
 
     def actor_loss(self, actor_params, critic_params, batch, obs_stats):
         """Eq. 13 as a loss: -mean_i Q_1(s_i, mu_theta(s_i)) (the first critic, as in TD3)."""
         obs = normalize(batch["obs"], obs_stats)
-        q = self.critic.apply(critic_params, obs, self.actor.apply(actor_params, obs))[0]
+        q = critic_members(self.critic, critic_params, obs, self.actor.apply(actor_params, obs), n=1)[0]
         return -q.mean()
 
     # --- one scan step and the many-step update ---------------------------------------
