@@ -24,6 +24,7 @@ import numpy as np
 from acganirl.config import AgentConfig
 from acganirl.rl.ddpg import DDPG, td_target
 from acganirl.rl.normalizer import normalize
+from throughput import random_batch  # noqa: E402  (benchmarks/, run as a script)
 
 
 class VmappedPair(DDPG):
@@ -48,16 +49,6 @@ class VmappedPair(DDPG):
         return -self.critic.apply(critic_params, obs, self.actor.apply(actor_params, obs))[0].mean()
 
 
-def random_batch(agent: DDPG, steps: int, obs_dim: int, act_dim: int) -> dict:
-    rng = np.random.default_rng(0)
-    shape = agent.batch_shape(steps)
-    return {"obs": rng.normal(size=shape + (obs_dim,)).astype(np.float32),
-            "actions": rng.uniform(-1, 1, shape + (act_dim,)).astype(np.float32),
-            "rewards": rng.normal(size=shape).astype(np.float32),
-            "next_obs": rng.normal(size=shape + (obs_dim,)).astype(np.float32),
-            "terminated": np.zeros(shape, np.float32)}
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=1000, help="gradient steps per update call")
@@ -68,7 +59,7 @@ def main() -> None:
     cfg = AgentConfig(td3=True)
     box = dict(obs_dim=obs_dim, low=-np.ones(act_dim), high=np.ones(act_dim))
     agents = {"vmapped pair": VmappedPair(cfg, **box), "member by member": DDPG(cfg, **box)}
-    batch = random_batch(agents["member by member"], args.steps, obs_dim, act_dim)
+    batch = random_batch(agents["member by member"], args.steps, obs_dim, act_dim, np.random.default_rng(0))
     stats = (np.zeros(obs_dim, np.float32), np.ones(obs_dim, np.float32))
     states, first_call, seconds = {}, {}, {name: [] for name in agents}
     for name, agent in agents.items():  # the first call compiles; its losses must agree between the two

@@ -57,7 +57,8 @@ def acganirl_runs(bench_out: Path, rows: set[str] | None) -> list[dict]:
         reached = r["interactions_to_expert"] != ""
         run_dir = Path(r["run_dir"])
         wall = float(r["wall_time_s"])
-        out.append({"method": f"acganirl {r['row']}", "env": r["env"], "setting": r["setting"],
+        setting = "" if r["setting"] == "default" else f" ({r['setting']})"
+        out.append({"method": f"acganirl {r['row']}{setting}", "env": r["env"], "setting": r["setting"],
                     "seed": int(r["seed"]), "expert_return": float(r["expert_return"]),
                     "interactions_to_expert": int(float(r["interactions_to_expert"])) if reached else None,
                     "wall_s_to_expert": float(r["wall_s_to_expert"]) if reached and r["wall_s_to_expert"] else None,

@@ -67,18 +67,20 @@ def small_matmul_rate(size: int = 256, count: int = 2000) -> float:
     return 2 * size**3 * count / best_of(lambda: f(x).block_until_ready(), 3) / 1e9
 
 
+def random_batch(agent: DDPG, steps: int, obs_dim: int, act_dim: int, rng: np.random.Generator) -> dict:
+    """A pre-sampled batch of random transitions for ``steps`` gradient steps of ``agent``'s update."""
+    shape = agent.batch_shape(steps)
+    return {"obs": rng.normal(size=shape + (obs_dim,)).astype(np.float32),
+            "actions": rng.uniform(-1, 1, shape + (act_dim,)).astype(np.float32),
+            "rewards": rng.normal(size=shape).astype(np.float32),
+            "next_obs": rng.normal(size=shape + (obs_dim,)).astype(np.float32),
+            "terminated": np.zeros(shape, np.float32)}
+
+
 def update_rate(agent: DDPG, obs_dim: int, act_dim: int, steps_per_call: int, calls: int) -> tuple[float, float]:
     """(gradient steps per second, GFLOP/s) of the jitted update alone."""
     rng = np.random.default_rng(0)
-
-    def batch_for(n):
-        shape = agent.batch_shape(n)
-        return {"obs": rng.normal(size=shape + (obs_dim,)).astype(np.float32),
-                "actions": rng.uniform(-1, 1, shape + (act_dim,)).astype(np.float32),
-                "rewards": rng.normal(size=shape).astype(np.float32),
-                "next_obs": rng.normal(size=shape + (obs_dim,)).astype(np.float32),
-                "terminated": np.zeros(shape, np.float32)}
-
+    batch_for = lambda n: random_batch(agent, n, obs_dim, act_dim, rng)  # noqa: E731
     stats = (np.zeros(obs_dim, np.float32), np.ones(obs_dim, np.float32))
     state = agent.init(jax.random.key(0))
     cost = jax.jit(agent._update).lower(state, batch_for(1), stats).compile().cost_analysis()

@@ -80,3 +80,13 @@ def test_acganirls_curve_is_its_rows_own_phase(tmp_path):
     assert script.acganirl_curve(run, "ac-gan-irl") == [(4000.0, 300.0, 9.0), (6000.0, 700.0, 12.0)]
     assert script.acganirl_curve(run, "generator-only") == [(2000.0, 900.0, 5.0)]
     assert script.acganirl_curve(run, "bc") == []
+
+
+def test_a_suites_setting_names_the_method_and_the_default_does_not(tmp_path):
+    out = bench_out(tmp_path)
+    with open(out / "runs.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    rows.append(dict(rows[0], setting="utd=0.5", seed=1))
+    write_csv(out / "runs.csv", rows)
+    methods = [r["method"] for r in load_script().acganirl_runs(out, None)]
+    assert methods == ["acganirl ac-gan-irl", "acganirl ac-gan-irl (utd=0.5)"]
