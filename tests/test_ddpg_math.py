@@ -144,10 +144,12 @@ def test_critic_warmup_steps_the_critic_and_its_target_only():
 def test_critic_members_equal_the_vmapped_ensemble(n):
     from acganirl.nets import CriticEnsemble, critic_members
 
+    rng = np.random.default_rng(0)
+    obs, action = jnp.asarray(rng.normal(size=(5, 3)), jnp.float32), jnp.asarray(rng.normal(size=(5, 2)), jnp.float32)
     critic = CriticEnsemble((8, 8), n)
-    obs, act = jnp.asarray(np.random.default_rng(0).normal(size=(2, 5, 3)), jnp.float32)
-    params = critic.init(jax.random.key(1), obs, act[..., :2])
-    whole = np.asarray(critic.apply(params, obs, act[..., :2]))
+    params = critic.init(jax.random.key(1), obs, action)
+    whole = np.asarray(critic.apply(params, obs, action))
     assert whole.shape == (n, 5)
-    np.testing.assert_allclose(np.asarray(critic_members(critic, params, obs, act[..., :2])), whole, rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(np.asarray(critic_members(critic, params, obs, act[..., :2], n=1)), whole[:1], rtol=1e-5, atol=1e-6)
+    for first, expected in ((None, whole), (1, whole[:1])):
+        got = np.asarray(critic_members(critic, params, obs, action, n=first))
+        np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-6)
