@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from acganirl.bench.generator_reuse import generator_key
 from acganirl.bench.keys import Store, config_key
 from acganirl.bench.runspec import expand
 from acganirl.bench.run_suite import run_suite
@@ -335,6 +336,62 @@ def test_keys_ignore_progress_and_checkpoints_but_not_settings():
     assert config_key(quiet) == spec.key
     assert config_key(c.replace(policy=c.policy.replace(noise_scale=0.3))) != spec.key
     assert config_key(json.loads(json.dumps(dataclasses.asdict(c)))) == spec.key
+
+
+def test_the_generator_key_leaves_out_the_irl_phase_and_only_that():
+    spec = next(s for s in expand(SMOKE) if s.algo == "ac-gan-irl")
+    c = spec.config
+    key = generator_key(c)
+    irl_phase_only = c.replace(total_steps=3_000, stop_at_expert=True, warm_start=True, critic_warmup_steps=10,
+                               policy=c.policy.replace(noise_scale=0.3, train_every=7),
+                               maxent=dataclasses.replace(c.maxent, lr=1e-3, grad_penalty=1.0))
+    assert generator_key(irl_phase_only) == key and config_key(irl_phase_only) != spec.key
+    for changed in (c.replace(seed=5), c.replace(generator_steps=900), c.replace(virtual_steps=100),
+                    c.replace(n_demos=3), c.replace(generator=c.generator.replace(noise_scale=0.3)),
+                    c.replace(generator_reward=dataclasses.replace(c.generator_reward, steps_per_update=3))):
+        assert generator_key(changed) != key
+    assert generator_key(c.replace(algo="gan-irl")) is None and generator_key(c.replace(algo="irl")) is None
+
+
+@pytest.mark.bench
+def test_a_new_run_that_varies_the_irl_phase_starts_from_a_finished_generator_phase(smoke, capsys):
+    """Runs that differ from a finished AC-GAN-IRL run in IRL-phase fields only copy its generator phase and
+    D_vir; a run of other generator settings makes its own, and a second new run of those settings waits for
+    it and copies it."""
+    root, _, _ = smoke
+    store = root / "store"
+    base = SMOKE.settings[0]
+    source = Store(store).by_key[next(s.key for s in expand(SMOKE) if s.algo == "ac-gan-irl" and s.seed == 0
+                                      and s.setting == base.name)]
+    noisy = {**base.overrides, "generator.noise_scale": 0.3}
+    suite = dataclasses.replace(SMOKE, name="smoke-generator-reuse", algos=("ac-gan-irl",), seeds=(0,), settings=(
+        Setting("r_phi lr", {**base.overrides, "maxent.lr": 1e-3}), Setting("noisy generator", noisy),
+        Setting("noisy generator, r_phi lr", {**noisy, "maxent.lr": 1e-3})))
+    run_suite(suite, root / "out-reuse", store=store)
+    runs = {s.setting: Store(store).by_key[s.key] for s in expand(suite)}
+    log = capsys.readouterr().out
+
+    def origin(run: Path):
+        path = run / "generator_from.json"
+        return Path(json.loads(path.read_text())["run"]) if path.exists() else None
+
+    assert origin(runs["r_phi lr"]) == source and origin(runs["noisy generator"]) is None
+    assert origin(runs["noisy generator, r_phi lr"]) == runs["noisy generator"]
+    assert f"copied from {source.name}" in log and f"copied from {runs['noisy generator'].name}" in log
+    for run, made in ((runs["r_phi lr"], source), (runs["noisy generator, r_phi lr"], runs["noisy generator"])):
+        assert (run / "generator" / "metrics.csv").read_text() == (made / "generator" / "metrics.csv").read_text()
+        assert (run / "virtual_demos.npz").read_bytes() == (made / "virtual_demos.npz").read_bytes()
+        assert (run / "generator" / "provenance.json").read_text() == (made / "generator" / "provenance.json").read_text()
+        summary, made_summary = (json.loads((r / "summary.json").read_text()) for r in (run, made))
+        assert summary["generator"] == made_summary["generator"]
+        assert summary["interactions"] == made_summary["interactions"]  # every phase's, the copied ones counted
+        assert summary["interactions"]["total"] == summary["budget"]
+        for phase in ("generator", "virtual"):  # the copied phases' clocks count as they ran
+            assert summary["wall_time_by_phase_s"][phase] == made_summary["wall_time_by_phase_s"][phase]
+        irl_rows = [r for r in read_csv(run / "metrics.csv") if r["phase"] == "irl"]
+        assert irl_rows and irl_rows != [r for r in read_csv(made / "metrics.csv") if r["phase"] == "irl"]
+    noisy_generator = read_csv(runs["noisy generator"] / "generator" / "metrics.csv")
+    assert noisy_generator != read_csv(source / "generator" / "metrics.csv")
 
 
 def test_built_in_suites_expand():

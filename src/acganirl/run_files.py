@@ -18,6 +18,7 @@ A pipeline run's folder (:mod:`acganirl.pipeline`) adds::
     virtual.json        D_vir's interactions and wall time (ac-gan-irl: its episodes' returns and lengths)
     irl_start.json      the run's counter when the IRL phase started
     extensions.json     every raise of the run's budget
+    generator_from.json the run whose generator phase and D_vir this run started from (bench)
     generator/, irl/    the learner phases' own folders (named after the phases)
 
 and ``acganirl bench`` adds ``bench.json`` (every attempt) and ``error.json`` (the last
@@ -49,6 +50,8 @@ VIRTUAL_DEMOS = "virtual_demos.npz"
 VIRTUAL_META = "virtual.json"
 IRL_START = "irl_start.json"
 EXTENSIONS = "extensions.json"
+GENERATOR_FROM = "generator_from.json"
+"""A run that started from another run's generator phase (:mod:`acganirl.bench.generator_reuse`): that run."""
 GENERATOR_DIR = GENERATOR
 IRL_DIR = IRL_PHASE
 

@@ -2,6 +2,7 @@
 
 ``acganirl bench --suite NAME`` (:mod:`.command`): :mod:`.suites` (the grids, as data),
 :mod:`.runspec` (each cell's resolved config), :mod:`.keys` (config keys and the store),
+:mod:`.generator_reuse` (a generator phase made once for runs that vary the IRL phase),
 :mod:`.runner` and :mod:`.ray_runner` (attempts, retries), :mod:`.jobs` (the record of
 attempts), :mod:`.status` (a run's status), :mod:`.aggregate`,
 :mod:`.records`, :mod:`.figures` and :mod:`.report` (the results directory).

@@ -2,7 +2,10 @@
 
 A run already in the store with the same key is reused (finished), resumed from its
 checkpoints (unfinished), or tried again (its last attempt failed); specs of the suite
-that resolve to the same config share one run.
+that resolve to the same config share one run. A new AC-GAN-IRL run whose generator
+settings match a finished run's starts from a copy of that run's generator phase and D_vir
+(:mod:`.generator_reuse`); new runs that share generator settings with an earlier new run of
+the same invocation wait for it, so that the phase is made once.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from acganirl.bench.generator_reuse import generator_key, generator_phases, start_from_generator_phase
 from acganirl.bench.jobs import Job, read_record
 from acganirl.bench.keys import Store, key_of_run_dir
 from acganirl.bench.records import load_outcomes
@@ -39,6 +43,29 @@ def plan(specs: list[RunSpec], store: Store) -> list[Job]:
     return list(jobs.values())
 
 
+def waves(jobs: list[Job], available: set[str]) -> tuple[list[Job], list[Job]]:
+    """The jobs to run first, and the new ones that wait for an earlier unfinished job of the same generator
+    settings (none waits for settings whose finished phase is ``available`` already)."""
+    first, second, coming = [], [], set()
+    for job in jobs:
+        key = generator_key(job.config)
+        waits = job.status == "new" and key in coming
+        (second if waits else first).append(job)
+        if key is not None and key not in available:
+            coming.add(key)
+    return first, second
+
+
+def reuse_generator_phases(jobs: list[Job], store: Store, log=print) -> None:
+    """Start each new AC-GAN-IRL job from a finished generator phase of its generator settings in the store."""
+    phases = generator_phases(store.by_key.values())
+    for job in jobs:
+        source = phases.get(generator_key(job.config)) if job.status == "new" else None
+        if source is not None:
+            start_from_generator_phase(job.specs[0].config, job.path, source)
+            log(f"  {job.label}: its generator phase and D_vir are copied from {source.name}")
+
+
 def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str = "local", workers: int = 1,
               retries: int = 1, address: str | None = None, report_only: bool = False, dry_run: bool = False,
               log=print) -> Path | None:
@@ -55,12 +82,18 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
         f"{counts['finished']} finished (reused), {counts['resumable']} to resume, "
         f"{counts['failed']} failed before (tried again), {counts['new']} new")
     if dry_run:
-        rows = [[j.label, j.status, len(j.specs), j.key[:8], j.path] for j in jobs]
-        log(markdown_table(rows, ["run", "status", "specs", "key", "run directory"]))
+        phases = generator_phases(Store(store).by_key.values())
+        rows = [[j.label, j.status, len(j.specs), j.key[:8], j.path,
+                 phases[generator_key(j.config)].name if j.status == "new" and generator_key(j.config) in phases
+                 else "-"] for j in jobs]
+        log(markdown_table(rows, ["run", "status", "specs", "key", "run directory", "generator phase from"]))
         return None
     todo = [] if report_only else [j for j in jobs if j.status != "finished"]
     t0 = time.perf_counter()
-    execute(todo, runner, workers, retries, address, log)
+    first, second = waves(todo, set(generator_phases(Store(store).by_key.values())))
+    for wave in (first, second):
+        reuse_generator_phases(wave, Store(store), log)
+        execute(wave, runner, workers, retries, address, log)
     notes = []
     if todo:
         notes.append(f"This invocation ran {len(todo)} of them ({runner} runner) in {time.perf_counter() - t0:.0f} s.")
