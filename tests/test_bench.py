@@ -474,9 +474,10 @@ COMMITTED = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "mu
 def test_wall_seconds_to_the_expert_are_the_runs_clock_at_metric_one(tmp_path):
     """The committed few-demo Hopper-v5 runs: each row's wall seconds to the expert is the run's clock at the
     evaluation of that row's policy that gave its metric 1."""
-    results = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "few-demo-hopper-rec"
-    assert cli_main(["bench", "--suite-file", str(results / "few-demo-hopper-rec.json"), "--report-only",
-                     "--store", str(results / "store"), "--out", str(tmp_path / "out")]) == 0
+    store = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "few-demo" / "store"
+    suite = dataclasses.replace(SUITES["few-demo"], algos=("ac-gan-irl",), envs=("Hopper-v5",),
+                                settings=SUITES["few-demo"].settings[:1])
+    run_suite(suite, tmp_path / "out", store=store, report_only=True)
     rows = read_csv(tmp_path / "out" / "runs.csv")
     checked = 0
     for row in rows:

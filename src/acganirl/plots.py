@@ -9,11 +9,23 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from acganirl.algorithms import GENERATOR, IRL_PHASE  # noqa: E402
 
 PHASE_STYLE = {GENERATOR: ("tab:orange", "generator's actor mu_theta (adversarial phase)"),
                IRL_PHASE: ("tab:blue", "sampling policy pi_k (MaxEnt IRL phase)")}
+
+
+def interactions_axis(ax, label: str = "environment interactions (all phases)") -> None:
+    """An x axis of interactions, its ticks in thousands (``150k``) so that small panels stay legible."""
+    ax.set_xlabel(label)
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x else "0"))
+
+
+def n_seeds(n: int) -> str:
+    """``N seeds``, ``1 seed``."""
+    return f"{n} seed{'' if n == 1 else 's'}"
 
 
 def plot_learning_curve(metrics_csv: Path, out_png: Path, title: str, expert_return: float | None = None) -> Path:
@@ -34,7 +46,7 @@ def plot_learning_curve(metrics_csv: Path, out_png: Path, title: str, expert_ret
                 ax.axvline(start, color="grey", linestyle=":", linewidth=1, label="IRL phase starts")
     if expert_return is not None:
         ax.axhline(expert_return, color="black", linestyle="--", linewidth=1, label=f"expert return {expert_return:.0f}")
-    ax.set_xlabel("environment interactions (all phases)")
+    interactions_axis(ax)
     ax.set_ylabel("true-reward evaluation return")
     ax.set_title(title)
     ax.grid(alpha=0.3)

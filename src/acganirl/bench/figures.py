@@ -22,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from acganirl.algorithms import AC_GAN_IRL, ROW_ALGORITHM  # noqa: E402
+from acganirl.plots import interactions_axis, n_seeds  # noqa: E402
 
 ROW_STYLE = {
     "ac-gan-irl": ("tab:blue", "-", "AC-GAN-IRL"),
@@ -71,17 +72,17 @@ def plot_returns(curves: dict[str, list[list[tuple[float, float]]]], out: Path, 
         n = len(runs)
         if not ROW_ALGORITHM[row].interacts:  # one evaluation at no interactions: a level, not a curve
             value = float(np.mean([c[-1][1] for c in runs]))
-            ax.axhline(value, color=colour, linestyle=style, linewidth=1.6, label=f"{label}, {n} seeds")
+            ax.axhline(value, color=colour, linestyle=style, linewidth=1.6, label=f"{label}, {n_seeds(n)}")
             continue
         x, mean, low, high = mean_band(runs)
-        ax.plot(x, mean, color=colour, linestyle=style, linewidth=1.6, label=f"{label}, {n} seeds")
+        ax.plot(x, mean, color=colour, linestyle=style, linewidth=1.6, label=f"{label}, {n_seeds(n)}")
         ax.fill_between(x, low, high, color=colour, alpha=0.18, linewidth=0)
     if irl_start is not None and curves.get(AC_GAN_IRL.name):
         ax.axvline(irl_start, color="tab:blue", linestyle=":", linewidth=0.9, alpha=0.7,
                    label="AC-GAN-IRL's IRL phase starts")
     if expert_return is not None:
         ax.axhline(expert_return, color="black", linestyle="--", linewidth=1.0, label=f"expert {expert_return:.0f}")
-    ax.set_xlabel("environment interactions (all phases)")
+    interactions_axis(ax)
     ax.set_ylabel("true-reward evaluation return")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
@@ -104,11 +105,11 @@ def plot_losses(panels: dict[str, dict[str, list[list[tuple[float, float]]]]], o
             x, mean, low, high = mean_band(runs)
             if log:  # on a log axis: the geometric mean and the band of the mean of log10
                 mean, low, high = 10 ** mean, 10 ** low, 10 ** high
-            ax.plot(x, mean, color=colour, linewidth=1.4, label=f"{setting} ({len(runs)} seeds)")
+            ax.plot(x, mean, color=colour, linewidth=1.4, label=f"{setting} ({n_seeds(len(runs))})")
             ax.fill_between(x, low, high, color=colour, alpha=0.18, linewidth=0)
         if log:
             ax.set_yscale("log")
-        ax.set_xlabel("generator interactions")
+        interactions_axis(ax, "generator interactions")
         ax.set_ylabel(quantity)
         ax.set_title(f"generator's {quantity}", fontsize=10)
         ax.grid(alpha=0.3)

@@ -45,6 +45,7 @@ from acganirl.algorithms import ROW_ALGORITHM, algorithm  # noqa: E402
 from acganirl.bench.aggregate import ROWS  # noqa: E402
 from acganirl.bench.figures import ROW_STYLE, _save  # noqa: E402
 from acganirl.bench.records import Outcome, phase_of, rows_of, write_csv  # noqa: E402
+from acganirl.plots import interactions_axis, n_seeds  # noqa: E402
 from acganirl.bench.suites import Suite  # noqa: E402
 from acganirl.errors import UserError  # noqa: E402
 from acganirl.normalise import expert_ratio, normalised_return, random_return  # noqa: E402
@@ -368,7 +369,7 @@ def plot_env_panel(ax, env_id: str, curves: dict[str, list[list[tuple[float, flo
         runs = curves.get(row)
         if not runs:
             continue
-        name = f"{label}, {len(runs)} seeds"
+        name = f"{label}, {n_seeds(len(runs))}"
         if not ROW_ALGORITHM[row].interacts:  # one evaluation at no interactions: a level, not a curve
             levels = [c[-1][1] for c in runs]
             ax.axhline(np.mean(levels), color=colour, linestyle=style, linewidth=1.4, label=name)
@@ -379,7 +380,7 @@ def plot_env_panel(ax, env_id: str, curves: dict[str, list[list[tuple[float, flo
         ax.fill_between(x, low, high, color=colour, alpha=0.15, linewidth=0)
     ax.axhline(THRESHOLD, color="grey", linestyle="--", linewidth=0.9, label=f"{THRESHOLD:g}")
     ax.axhline(1.0, color="black", linestyle="--", linewidth=0.9, label="expert (1.0)")
-    ax.set_xlabel("environment interactions (all phases)")
+    interactions_axis(ax)
     ax.set_ylabel("normalised return")
     ax.set_title(f"{env_id}: mean over seeds, min-max band", fontsize=9)
     ax.grid(alpha=0.3)
