@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from acganirl.bench.generator_reuse import generator_key
+from acganirl.bench.generator_reuse import generator_key, start_from_generator_phase
 from acganirl.bench.keys import Store, config_key
 from acganirl.bench.runspec import expand
 from acganirl.bench.run_suite import run_suite
@@ -351,6 +351,16 @@ def test_the_generator_key_leaves_out_the_irl_phase_and_only_that():
                     c.replace(generator_reward=dataclasses.replace(c.generator_reward, steps_per_update=3))):
         assert generator_key(changed) != key
     assert generator_key(c.replace(algo="gan-irl")) is None and generator_key(c.replace(algo="irl")) is None
+
+
+def test_a_generator_phase_of_other_settings_is_never_copied(tmp_path):
+    spec = next(s for s in expand(SMOKE) if s.algo == "ac-gan-irl")
+    source = tmp_path / "other-seed"
+    source.mkdir()
+    (source / "config.json").write_text(json.dumps(dataclasses.asdict(spec.config.replace(seed=7))))
+    with pytest.raises(ValueError, match="other generator settings"):
+        start_from_generator_phase(spec.config, tmp_path / "new", source)
+    assert not (tmp_path / "new").exists()
 
 
 @pytest.mark.bench

@@ -10,6 +10,7 @@ the same invocation wait for it, so that the phase is made once.
 
 from __future__ import annotations
 
+import shutil
 import time
 from pathlib import Path
 
@@ -61,9 +62,15 @@ def reuse_generator_phases(jobs: list[Job], store: Store, log=print) -> None:
     phases = generator_phases(store.by_key.values())
     for job in jobs:
         source = phases.get(generator_key(job.config)) if job.status == "new" else None
-        if source is not None:
+        if source is None:
+            continue
+        try:
             start_from_generator_phase(job.specs[0].config, job.path, source)
-            log(f"  {job.label}: its generator phase and D_vir are copied from {source.name}")
+        except (OSError, ValueError, UserError) as exc:  # the run makes its own phase instead
+            shutil.rmtree(job.path, ignore_errors=True)
+            log(f"  {job.label}: not started from {source.name} ({exc}); it makes its own generator phase")
+            continue
+        log(f"  {job.label}: its generator phase and D_vir are copied from {source.name}")
 
 
 def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str = "local", workers: int = 1,
