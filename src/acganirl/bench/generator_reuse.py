@@ -21,7 +21,7 @@ import json
 import shutil
 from pathlib import Path
 
-from acganirl.bench.keys import config_key
+from acganirl.bench.keys import config_key, key_of_run_dir
 from acganirl.config import from_dict, to_dict
 from acganirl.pipeline_config import PipelineConfig
 from acganirl.rundir import write_json
@@ -54,13 +54,19 @@ def generator_phases(run_dirs) -> dict[str, Path]:
     """Finished, reusable generator phases among ``run_dirs``, by generator key (the first found of a key)."""
     found: dict[str, Path] = {}
     for path in run_dirs:
-        try:
-            key = generator_key(from_dict(PipelineConfig, json.loads((path / CONFIG).read_text())))
-        except (OSError, ValueError, TypeError, AttributeError):
-            continue
+        key = _generator_key_of_run_dir(path)
         if key is not None and key not in found and finished_generator_phase(path):
             found[key] = path
     return found
+
+
+def _generator_key_of_run_dir(path: Path) -> str | None:
+    """The generator key of a run folder's ``config.json`` (read through the current config class, as
+    :func:`~acganirl.bench.keys.key_of_run_dir` reads it); None if it is not a pipeline run."""
+    try:
+        return generator_key(from_dict(PipelineConfig, json.loads((path / CONFIG).read_text())))
+    except (OSError, ValueError, TypeError, AttributeError):
+        return None
 
 
 def start_from_generator_phase(config: PipelineConfig, run_dir: Path, source: Path) -> None:
@@ -70,7 +76,8 @@ def start_from_generator_phase(config: PipelineConfig, run_dir: Path, source: Pa
     phases are copied; the split must equal the source's (the same demonstrations), else nothing is kept."""
     from acganirl.pipeline import Pipeline
 
-    if generator_key(config) != generator_key(json.loads((source / CONFIG).read_text())):
+    key = generator_key(config)
+    if key is None or key != _generator_key_of_run_dir(source):
         raise ValueError(f"{source} has other generator settings than the run to start in {run_dir}")
     Pipeline(config, run_dir)  # writes config.json, provenance.json and split.json, trains nothing
     if json.loads((run_dir / SPLIT).read_text()) != json.loads((source / SPLIT).read_text()):
@@ -79,5 +86,4 @@ def start_from_generator_phase(config: PipelineConfig, run_dir: Path, source: Pa
     shutil.copytree(source / GENERATOR_DIR, run_dir / GENERATOR_DIR)
     for name in (VIRTUAL_DEMOS, VIRTUAL_META):
         shutil.copy2(source / name, run_dir / name)
-    write_json(run_dir / GENERATOR_FROM, {"run": str(source), "key": config_key(
-        from_dict(PipelineConfig, json.loads((source / CONFIG).read_text()))), "generator_key": generator_key(config)})
+    write_json(run_dir / GENERATOR_FROM, {"run": str(source), "key": key_of_run_dir(source), "generator_key": key})

@@ -57,11 +57,16 @@ def waves(jobs: list[Job], available: set[str]) -> tuple[list[Job], list[Job]]:
     return first, second
 
 
-def reuse_generator_phases(jobs: list[Job], store: Store, log=print) -> None:
-    """Start each new AC-GAN-IRL job from a finished generator phase of its generator settings in the store."""
-    phases = generator_phases(store.by_key.values())
+def phase_source(job: Job, phases: dict[str, Path]) -> Path | None:
+    """The run whose finished generator phase a new job starts from (``phases``:
+    :func:`~.generator_reuse.generator_phases` of the store), or None."""
+    return phases.get(generator_key(job.config)) if job.status == "new" else None
+
+
+def reuse_generator_phases(jobs: list[Job], phases: dict[str, Path], log=print) -> None:
+    """Start each new AC-GAN-IRL job from the finished generator phase of its generator settings."""
     for job in jobs:
-        source = phases.get(generator_key(job.config)) if job.status == "new" else None
+        source = phase_source(job, phases)
         if source is None:
             continue
         try:
@@ -83,24 +88,26 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
     if address is not None and runner != "ray":
         raise UserError("--address is for --runner ray")
     specs = expand(suite)
-    jobs = plan(specs, Store(store))
+    index = Store(store)
+    jobs = plan(specs, index)
+    phases = generator_phases(index.by_key.values())
     counts = {s: sum(j.status == s for j in jobs) for s in STATUSES}
     log(f"suite {suite.name}: {len(specs)} runs of {len(jobs)} distinct configs in store {store}: "
         f"{counts['finished']} finished (reused), {counts['resumable']} to resume, "
         f"{counts['failed']} failed before (tried again), {counts['new']} new")
     if dry_run:
-        phases = generator_phases(Store(store).by_key.values())
-        rows = [[j.label, j.status, len(j.specs), j.key[:8], j.path,
-                 phases[generator_key(j.config)].name if j.status == "new" and generator_key(j.config) in phases
-                 else "-"] for j in jobs]
+        rows = [[j.label, j.status, len(j.specs), j.key[:8], j.path, getattr(phase_source(j, phases), "name", "-")]
+                for j in jobs]
         log(markdown_table(rows, ["run", "status", "specs", "key", "run directory", "generator phase from"]))
         return None
     todo = [] if report_only else [j for j in jobs if j.status != "finished"]
     t0 = time.perf_counter()
-    first, second = waves(todo, set(generator_phases(Store(store).by_key.values())))
-    for wave in (first, second):
-        reuse_generator_phases(wave, Store(store), log)
-        execute(wave, runner, workers, retries, address, log)
+    first, second = waves(todo, set(phases))
+    reuse_generator_phases(first, phases, log)
+    execute(first, runner, workers, retries, address, log)
+    if second:  # their phases are made now: look again
+        reuse_generator_phases(second, generator_phases(Store(store).by_key.values()), log)
+        execute(second, runner, workers, retries, address, log)
     notes = []
     if todo:
         notes.append(f"This invocation ran {len(todo)} of them ({runner} runner) in {time.perf_counter() - t0:.0f} s.")
