@@ -131,3 +131,33 @@ def test_behaviour_cloning_imitates_the_inverted_pendulum_expert():
                                env.action_space.low, env.action_space.high, seed=0)
     assert history[-1]["bc_loss"] < history[0]["bc_loss"]
     assert evaluate(policy, env, 3, EVAL_SEED_OFFSET).mean >= 900
+
+
+def test_input_noise_perturbs_both_batches_by_its_std_and_only_what_r_phi_trains_on():
+    from acganirl.irl.reward import RewardNet, maxent_loss, with_input_noise
+
+    rng = np.random.default_rng(0)
+    batch = lambda n: {"obs": rng.normal(size=(n, 3)).astype(np.float32),  # noqa: E731
+                       "actions": rng.uniform(-1, 1, (n, 2)).astype(np.float32),
+                       "log_probs": rng.normal(size=n).astype(np.float32)}
+    expert, samples = batch(20_000), batch(20_000)
+    noisy_expert, noisy_samples = with_input_noise(0.3, jax.random.key(1), expert, samples)
+    shifts = [np.asarray(noisy[k]) - plain[k] for noisy, plain in ((noisy_expert, expert), (noisy_samples, samples))
+              for k in ("obs", "actions")]
+    for shift in shifts:
+        np.testing.assert_allclose(shift.std(0), 0.3, rtol=0.03)
+        np.testing.assert_allclose(shift.mean(0), 0.0, atol=0.01)
+    assert abs(np.corrcoef(shifts[0][:, 0], shifts[2][:, 0])[0, 1]) < 0.03  # expert and sample noise independent
+    np.testing.assert_array_equal(noisy_samples["log_probs"], samples["log_probs"])
+
+    net = RewardNet((8,))
+    small_e, small_s = {k: v[:64] for k, v in expert.items()}, {k: v[:64] for k, v in samples.items()}
+    params = net.init(jax.random.key(0), small_e["obs"], small_e["actions"])
+    config = MaxEntConfig(grad_penalty=10.0)
+    key = jax.random.key(7)
+    clean, _ = maxent_loss(net, config, params, small_e, small_s, key)
+    noisy, _ = maxent_loss(net, dataclasses.replace(config, input_noise=0.3), params, small_e, small_s, key)
+    gp_key, noise_key = jax.random.split(key)
+    by_hand, _ = maxent_loss(net, config, params, *with_input_noise(0.3, noise_key, small_e, small_s), gp_key)
+    np.testing.assert_allclose(float(noisy), float(by_hand), rtol=1e-6)
+    assert abs(float(noisy) - float(clean)) > 1e-4

@@ -183,6 +183,12 @@ class MaxEntConfig:
     bound on the expert pairs; with it, r_phi may fail to separate them at all. Off by default; the tuned
     HalfCheetah-v5 preset pairs weight 10 with the ``logistic`` objective (BENCHMARKS.md, "Measurements
     behind the defaults")."""
+    input_noise: float = 0.0
+    """Std of Gaussian noise added to the scaled inputs of every expert and sampled pair r_phi trains on (instance
+    noise; the policy reads r_phi on clean inputs). r_phi then learns the ratio of the two sets' densities
+    convolved with the same kernel: smoother around the demonstrations, so that pairs near a single
+    demonstration episode are paid nearly as much as the episode's own. Scaled units: observations in std of the
+    training demonstrations, actions on [-1, 1]. 0 turns it off."""
     objective: Literal["importance", "discriminator", "logistic"] = "importance"
     """importance: eq. 24's softmax weights over sampled pairs; discriminator: the binary cross-entropy of
     sigmoid(r - log q), eq. 24 under the mixture proposal (p_phi + q) / 2 (:mod:`acganirl.irl.reward`); logistic:

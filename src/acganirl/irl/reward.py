@@ -82,12 +82,23 @@ class RewardState:
     key: jax.Array
 
 
+def with_input_noise(std: float, key, expert, samples):
+    """``expert`` and ``samples`` with N(0, std^2) added to their ``obs`` and ``actions`` (the other keys kept)."""
+    keys = iter(jax.random.split(key, 4))
+    noisy = lambda d: {**d, **{k: d[k] + std * jax.random.normal(next(keys), d[k].shape) for k in ("obs", "actions")}}  # noqa: E731
+    return noisy(expert), noisy(samples)
+
+
 def maxent_loss(net: RewardNet, config: "MaxEntConfig", params, expert, samples, key):
-    """The objective's loss + l2 * mean(r^2) + the gradient penalty, with the diagnostics of the step.
+    """The objective's loss + l2 * mean(r^2) + the gradient penalty, with the diagnostics of the step, on
+    the pairs with ``config.input_noise`` added (:func:`with_input_noise`, its own split of ``key``).
 
     ``reward_loss`` is -(eq. 24 surrogate) for ``importance`` and the cross-entropy for the other two.
     """
     l2, grad_weight = config.l2, config.grad_penalty
+    if config.input_noise > 0:
+        key, noise_key = jax.random.split(key)
+        expert, samples = with_input_noise(config.input_noise, noise_key, expert, samples)
     r_expert = net.apply(params, expert["obs"], expert["actions"])
     r_samples = net.apply(params, samples["obs"], samples["actions"])
     if config.objective == "discriminator":
