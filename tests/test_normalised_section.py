@@ -202,3 +202,15 @@ def test_one_task_gives_the_per_task_table_only_and_no_finished_run_no_section(t
                               tmp_path)
     assert "per task only (1 task)" in text and read_csv(tmp_path / "normalised_aggregate.csv") == []
     assert normalised_section(suite(), [irl_outcome("Hopper-v5", 0, status="failed")], tmp_path / "none") == ""
+
+
+def test_one_common_seed_gives_the_aggregate_without_an_interval(tmp_path):
+    outcomes = [irl_outcome(env_id, 0) for env_id in ENVS]
+    text = normalised_section(suite(), outcomes, tmp_path)
+    rows = {r["metric"]: r for r in read_csv(tmp_path / "normalised_aggregate.csv")}
+    finals = np.array([[0.71, 0.31]])  # seed 0 on (Hopper, Walker2d)
+    assert float(rows["IQM"]["point"]) == pytest.approx(metrics.aggregate_iqm(finals))
+    assert rows["IQM"]["ci_low"] == rows["IQM"]["ci_high"] == "" and rows["IQM"]["runs_per_task"] == "1"
+    (line,) = [line for line in text.split("### Over tasks")[1].splitlines() if line.startswith("| irl ")]
+    assert f"{metrics.aggregate_iqm(finals):.2f} (one seed: no interval)" in line and "[" not in line
+    assert (tmp_path / "figures" / "normalised-1_episode.png").stat().st_size > 10_000

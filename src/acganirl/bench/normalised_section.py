@@ -123,8 +123,9 @@ class Aggregate:
     """The seeds finished on every task: the runs per task that enter."""
     left_out: tuple[str, ...]
     """Tasks with runs of the row but none finished."""
-    estimates: dict[str, tuple[float, float, float]]
-    """Aggregate name -> (point, interval low, high); empty below two tasks or without a common seed."""
+    estimates: dict[str, tuple[float, float | None, float | None]]
+    """Aggregate name -> (point, interval low, high); empty below two tasks or without a common seed; with one
+    common seed the point alone (low and high None): resampling one run per task gives a zero-width interval."""
 
 
 def curve_scores(points: list[tuple[float, float]], random_return: float, expert_return: float,
@@ -273,7 +274,9 @@ def aggregate_row(row: str, envs: list[str], runs: list[Outcome], scored: list[S
     seeds = _common_seeds(finals, tasks)
     estimates = {}
     if len(tasks) >= 2 and seeds:
-        estimates = interval_estimates(np.array([[finals[(e, seed)] for e in tasks] for seed in seeds]))
+        scores = np.array([[finals[(e, seed)] for e in tasks] for seed in seeds])
+        estimates = (interval_estimates(scores) if len(seeds) >= 2
+                     else {name: (float(fn(scores)), None, None) for name, fn in AGGREGATES.items()})
     return Aggregate(row, tasks, seeds, left_out, estimates)
 
 
@@ -317,9 +320,11 @@ def aggregate_text(setting: str, aggregates: list[Aggregate]) -> str:
                       "per-task tables above.", "", markdown_table(table, header)])
 
 
-def _interval(estimate: tuple[float, float, float] | None) -> str:
+def _interval(estimate: tuple[float, float | None, float | None] | None) -> str:
     if estimate is None:
         return "-"
+    if estimate[1] is None:
+        return f"{estimate[0]:.2f} (one seed: no interval)"
     return f"{estimate[0]:.2f} [{estimate[1]:.2f}, {estimate[2]:.2f}]"
 
 
@@ -390,7 +395,8 @@ def plot_env_panel(ax, env_id: str, curves: dict[str, list[list[tuple[float, flo
 def plot_iqm_panel(ax, aggregates: list[Aggregate]) -> None:
     y = np.arange(len(aggregates))
     points = np.array([a.estimates["IQM"][0] for a in aggregates])
-    errors = np.array([[p - a.estimates["IQM"][1], a.estimates["IQM"][2] - p] for a, p in zip(aggregates, points)]).T
+    errors = np.array([[0.0, 0.0] if a.estimates["IQM"][1] is None else [p - a.estimates["IQM"][1], a.estimates["IQM"][2] - p]
+                       for a, p in zip(aggregates, points)]).T
     ax.barh(y, points, xerr=errors, color=[ROW_STYLE[a.row][0] for a in aggregates], alpha=0.8, capsize=3)
     ax.set_yticks(y, [f"{a.row} ({len(a.seeds)}x{len(a.tasks)})" for a in aggregates], fontsize=7)
     ax.invert_yaxis()
