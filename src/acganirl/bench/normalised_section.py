@@ -398,7 +398,8 @@ def plot_iqm_panel(ax, aggregates: list[Aggregate]) -> None:
     errors = np.array([[0.0, 0.0] if a.estimates["IQM"][1] is None else [p - a.estimates["IQM"][1], a.estimates["IQM"][2] - p]
                        for a, p in zip(aggregates, points)]).T
     ax.barh(y, points, xerr=errors, color=[ROW_STYLE[a.row][0] for a in aggregates], alpha=0.8, capsize=3)
-    ax.set_yticks(y, [f"{a.row} ({len(a.seeds)}x{len(a.tasks)})" for a in aggregates], fontsize=7)
+    ax.set_yticks(y, [f"{a.row} ({len(a.seeds)}x{len(a.tasks)}{'' if len(a.seeds) >= 2 else ', no CI'})"
+                      for a in aggregates], fontsize=7)
     ax.invert_yaxis()
     ax.axvline(THRESHOLD, color="grey", linestyle="--", linewidth=0.9)
     ax.axvline(1.0, color="black", linestyle="--", linewidth=0.9)
