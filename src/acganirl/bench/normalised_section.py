@@ -395,9 +395,10 @@ def plot_env_panel(ax, env_id: str, curves: dict[str, list[list[tuple[float, flo
 def plot_iqm_panel(ax, aggregates: list[Aggregate]) -> None:
     y = np.arange(len(aggregates))
     points = np.array([a.estimates["IQM"][0] for a in aggregates])
-    errors = np.array([[0.0, 0.0] if a.estimates["IQM"][1] is None else [p - a.estimates["IQM"][1], a.estimates["IQM"][2] - p]
-                       for a, p in zip(aggregates, points)]).T
-    ax.barh(y, points, xerr=errors, color=[ROW_STYLE[a.row][0] for a in aggregates], alpha=0.8, capsize=3)
+    ax.barh(y, points, color=[ROW_STYLE[a.row][0] for a in aggregates], alpha=0.8)
+    for i, (a, p) in enumerate(zip(aggregates, points)):
+        if a.estimates["IQM"][1] is not None:  # one seed: no interval to draw
+            ax.errorbar(p, i, xerr=[[p - a.estimates["IQM"][1]], [a.estimates["IQM"][2] - p]], color="black", capsize=3)
     ax.set_yticks(y, [f"{a.row} ({len(a.seeds)}x{len(a.tasks)}{'' if len(a.seeds) >= 2 else ', no CI'})"
                       for a in aggregates], fontsize=7)
     ax.invert_yaxis()
