@@ -185,10 +185,12 @@ class MaxEntConfig:
     behind the defaults")."""
     input_noise: float = 0.0
     """Std of Gaussian noise added to the scaled inputs of every expert and sampled pair r_phi trains on (instance
-    noise; the policy reads r_phi on clean inputs). r_phi then learns the ratio of the two sets' densities
-    convolved with the same kernel: smoother around the demonstrations, so that pairs near a single
-    demonstration episode are paid nearly as much as the episode's own. Scaled units: observations in std of the
-    training demonstrations, actions on [-1, 1]. 0 turns it off."""
+    noise; the policy reads r_phi on clean inputs; the ``discriminator`` objective's log q stays the clean pair's).
+    r_phi then learns the ratio of the two sets' densities convolved with the same kernel, meant to pay pairs near a
+    single demonstration episode closer to the episode's own. Scaled units: observations in std of the training
+    demonstrations, actions on [-1, 1]. 0 turns it off. At 0.3 on Walker2d-v5 (one episode, seed 0) the gap
+    between the episode and pi_k's best pairs stayed (BENCHMARKS.md, "Two regularisers against the one-episode
+    memorisation")."""
     objective: Literal["importance", "discriminator", "logistic"] = "importance"
     """importance: eq. 24's softmax weights over sampled pairs; discriminator: the binary cross-entropy of
     sigmoid(r - log q), eq. 24 under the mixture proposal (p_phi + q) / 2 (:mod:`acganirl.irl.reward`); logistic:

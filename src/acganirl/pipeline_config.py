@@ -113,6 +113,8 @@ def check_pipeline_config(config: PipelineConfig) -> None:
         raise UserError(f"critic_warmup_steps must be non-negative, got {config.critic_warmup_steps}")
     if config.critic_warmup_steps and not config.warm_start:
         raise UserError("critic_warmup_steps refits a warm-started critic: set warm_start too")
+    if not config.maxent.input_noise >= 0:  # NaN too
+        raise UserError(f"maxent.input_noise is a std: it must be non-negative, got {config.maxent.input_noise}")
     if algo.has_irl_phase and config.policy.noise != "gaussian":
         raise UserError("the MaxEnt phase needs action densities: policy.noise must be 'gaussian'")
 
