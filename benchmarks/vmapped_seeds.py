@@ -13,7 +13,9 @@ Each layout ``PxK`` in ``--layouts`` starts P worker processes together, each
 training K seeds with a vmapped update (K = 1 is the runner's own layout: one
 run per process). Reported: seed-steps per second summed over all seeds (a
 seed-step is one env step and one gradient step), over the slowest worker's
-steady-state time (after its first, compiling update call).
+steady-state time (after its first, compiling update call). With ``--pin`` every layout of several
+processes is measured a second time with each process pinned to its own CPUs, as ``acganirl bench
+--workers P`` pins its workers (:func:`acganirl.bench.runner.cpu_slots`).
 
     python benchmarks/vmapped_seeds.py --env Hopper-v5 --layouts 1x1 2x1 1x2 4x1 2x2 1x4 \
         --out benchmarks/results/vmapped-seeds.json
@@ -99,10 +101,11 @@ def worker(env_id: str, n_seeds: int, steps: int, train_every: int, warmup: int)
     return {"seeds": n_seeds, "steps_per_seed": measured, "elapsed_s": elapsed}
 
 
-def launch(args, n_seeds: int) -> subprocess.Popen:
+def launch(args, n_seeds: int, cpus: tuple[int, ...] | None = None) -> subprocess.Popen:
     cmd = [sys.executable, __file__, "--worker", str(n_seeds), "--env", args.env, "--steps", str(args.steps),
            "--train-every", str(args.train_every), "--warmup", str(args.warmup)]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    pin = None if cpus is None else (lambda: os.sched_setaffinity(0, cpus))
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, preexec_fn=pin)
 
 
 def gather(procs) -> list[dict]:
@@ -138,6 +141,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=5_000, help="env steps per seed (after warm-up and the first call)")
     p.add_argument("--train-every", type=int, default=1_000, help="env steps (= gradient steps) per update call")
     p.add_argument("--warmup", type=int, default=1_000, help="env steps before the first update")
+    p.add_argument("--pin", action="store_true", help="also measure each layout of several processes pinned")
     p.add_argument("--worker", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args()
@@ -150,12 +154,17 @@ def main() -> None:
     results = {"env": args.env, "batch_size": 256, "hidden": [256, 256], "train_every": args.train_every,
                "steps_per_seed": args.steps, "warmup": args.warmup, "jax": jax.__version__,
                "machine": f"{platform.machine()}, {os.cpu_count()} cores", "rows": []}
+    from acganirl.bench.runner import cpu_slots
+
     for layout in args.layouts:
         processes, seeds = parse_layout(layout)
-        rate = seed_steps_per_s(gather([launch(args, seeds) for _ in range(processes)]))
-        results["rows"].append({"layout": layout, "processes": processes, "seeds_per_process": seeds,
-                                "seed_steps_per_s": rate})
-        print(f"{processes} process(es) x {seeds} vmapped seed(s): {rate:.0f} seed-steps/s", flush=True)
+        slots = cpu_slots(processes)
+        for pinned in (False, True) if args.pin and slots[0] is not None else (False,):
+            rate = seed_steps_per_s(gather([launch(args, seeds, slot if pinned else None) for slot in slots]))
+            results["rows"].append({"layout": layout, "processes": processes, "seeds_per_process": seeds,
+                                    "pinned": pinned, "seed_steps_per_s": rate})
+            print(f"{processes} process(es) x {seeds} vmapped seed(s){', pinned' if pinned else ''}: "
+                  f"{rate:.0f} seed-steps/s", flush=True)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(results, indent=2) + "\n")

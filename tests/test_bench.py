@@ -21,6 +21,7 @@ from acganirl.bench.generator_reuse import generator_key, start_from_generator_p
 from acganirl.bench.keys import Store, config_key
 from acganirl.bench.runspec import expand
 from acganirl.bench.run_suite import run_suite
+from acganirl.bench.runner import cpu_slots
 from acganirl.bench.suites import SMOKE, SUITES, Setting, load_suite_file, suite_from_dict, suite_to_dict
 from acganirl.cli import main as cli_main
 from acganirl.errors import UserError
@@ -133,6 +134,16 @@ def test_smoke_suite_local_runs_every_run_and_writes_the_report(smoke):
     assert "The virtual-sample-quality section took" in text.rsplit("## Every run", 1)[1]
     for r in rows:  # every run's directory is in the results directory
         assert (out / "runs" / Path(r["run_dir"]).name / "summary.json").is_file()
+    slot = len(os.sched_getaffinity(0)) // 2  # two workers: each pinned to half the CPUs, where there are two
+    for run_dir in filter(Path.is_dir, (root / "store").iterdir()):
+        assert all(len(a["cpus"]) == (slot or len(os.sched_getaffinity(0))) for a in attempts(run_dir))
+
+
+def test_worker_slots_split_the_cpus_in_order_and_pin_nothing_they_cannot_split():
+    assert cpu_slots(2, {0, 1}) == [(0,), (1,)]
+    assert cpu_slots(2, {4, 0, 2, 1, 3}) == [(0, 1), (2, 3)]  # in order, the odd one left out
+    assert cpu_slots(3, {0, 1}) == [None, None, None]  # more workers than CPUs: the OS shares them
+    assert cpu_slots(1, {0, 1}) == [None]
 
 
 @pytest.mark.bench

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import multiprocessing.connection
+import os
 import signal
 from collections import deque
 
@@ -39,24 +40,40 @@ def execute(jobs: list[Job], runner: str = "local", workers: int = 1, retries: i
 
 
 # --- local worker processes ------------------------------------------------------------------------
+def cpu_slots(workers: int, cpus: set[int] | None = None) -> list[tuple[int, ...] | None]:
+    """One CPU set per worker slot: the CPUs this process may use (``cpus``), split in order into ``workers``
+    disjoint groups, so that runs at once do not share cores; ``[None] * workers`` (no pinning) for one worker
+    or more workers than CPUs. Two runs at once on this project's 2-core machine made 7-9% more gradient steps
+    in total pinned than not (BENCHMARKS.md, "Runs at once")."""
+    cpus = sorted(os.sched_getaffinity(0) if cpus is None else cpus)
+    if workers < 2 or len(cpus) < workers:
+        return [None] * workers
+    per = len(cpus) // workers
+    return [tuple(cpus[i * per:(i + 1) * per]) for i in range(workers)]
+
+
 def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
-    """``workers`` spawned processes at a time, a fresh one per attempt."""
+    """``workers`` spawned processes at a time, a fresh one per attempt, each pinned to its slot's CPUs."""
     context = mp.get_context("spawn")
     pending = deque((job, 1) for job in jobs)
     running: dict = {}
+    free_slots = deque(cpu_slots(workers))
     try:
         while pending or running:
             while pending and len(running) < workers:
                 job, number = pending.popleft()
-                log(f"  start {job.label} ({job.status}) in {job.path}")
+                cpus = free_slots.popleft()
+                where = "" if cpus is None else f" on CPUs {','.join(map(str, cpus))}"
+                log(f"  start {job.label} ({job.status}) in {job.path}{where}")
                 receive, send = context.Pipe(duplex=False)
-                process = context.Process(target=_worker_main, args=(send, job.config, str(job.path)),
+                process = context.Process(target=_worker_main, args=(send, job.config, str(job.path), cpus),
                                           name=f"bench-{job.path.name}")
                 process.start()
                 send.close()
-                running[process.sentinel] = (job, number, process, receive)
+                running[process.sentinel] = (job, number, process, receive, cpus)
             for sentinel in mp.connection.wait(list(running)):
-                job, number, process, receive = running.pop(sentinel)
+                job, number, process, receive, cpus = running.pop(sentinel)
+                free_slots.append(cpus)
                 attempt = receive.recv() if receive.poll() else None
                 process.join()
                 receive.close()
@@ -65,7 +82,7 @@ def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
                 if report_attempt(job, attempt, number, retries, log):
                     pending.append((job, number + 1))
     finally:
-        for job, _, process, _ in running.values():  # interrupted: stop the workers this call started
+        for job, _, process, _, _ in running.values():  # interrupted: stop the workers this call started
             process.terminate()
             process.join()
 
@@ -78,9 +95,12 @@ def died(exitcode: int | None) -> dict:
             "traceback": None, "wall_time_s": None, "peak_rss_mb": None, "resumed_from": None}
 
 
-def _worker_main(send, config: dict, run_dir: str) -> None:
+def _worker_main(send, config: dict, run_dir: str, cpus: tuple[int, ...] | None = None) -> None:
     _die_with_parent()
-    send.send(run_attempt(config, run_dir, "local"))
+    if cpus is not None:  # before jax is imported: XLA sizes its thread pool by the CPUs this process may use
+        os.sched_setaffinity(0, cpus)
+    attempt = run_attempt(config, run_dir, "local")
+    send.send(dict(attempt, cpus=sorted(os.sched_getaffinity(0))))
     send.close()
 
 
