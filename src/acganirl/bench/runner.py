@@ -45,6 +45,8 @@ def cpu_slots(workers: int, cpus: set[int] | None = None) -> list[tuple[int, ...
     disjoint groups, so that runs at once do not share cores; ``[None] * workers`` (no pinning) for one worker
     or more workers than CPUs. Two runs at once on this project's 2-core machine made 7-9% more gradient steps
     in total pinned than not (BENCHMARKS.md, "Runs at once")."""
+    if cpus is None and not hasattr(os, "sched_getaffinity"):  # not Linux: the OS places the workers
+        return [None] * workers
     cpus = sorted(os.sched_getaffinity(0) if cpus is None else cpus)
     if workers < 2 or len(cpus) < workers:
         return [None] * workers
@@ -100,7 +102,7 @@ def _worker_main(send, config: dict, run_dir: str, cpus: tuple[int, ...] | None 
     if cpus is not None:  # before jax is imported: XLA sizes its thread pool by the CPUs this process may use
         os.sched_setaffinity(0, cpus)
     attempt = run_attempt(config, run_dir, "local")
-    send.send(dict(attempt, cpus=sorted(os.sched_getaffinity(0))))
+    send.send(dict(attempt, cpus=sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None))
     send.close()
 
 
