@@ -14,8 +14,8 @@ training K seeds with a vmapped update (K = 1 is the runner's own layout: one
 run per process). Reported: seed-steps per second summed over all seeds (a
 seed-step is one env step and one gradient step), over the slowest worker's
 steady-state time (after its first, compiling update call). With ``--pin`` every layout of several
-processes is measured a second time with each process pinned to its own CPUs, as ``acganirl bench
---workers P`` pins its workers (:func:`acganirl.bench.runner.cpu_slots`).
+processes is measured four times, unpinned, pinned, pinned, unpinned, pinned meaning each process on its own
+CPUs as ``acganirl bench --workers P`` pins its workers (:func:`acganirl.bench.runner.cpu_slots`).
 
     python benchmarks/vmapped_seeds.py --env Hopper-v5 --layouts 1x1 2x1 1x2 4x1 2x2 1x4 \
         --out benchmarks/results/vmapped-seeds.json
@@ -33,6 +33,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from acganirl.bench.runner import BLAS_THREAD_VARIABLES, cpu_slots
 
 
 def worker(env_id: str, n_seeds: int, steps: int, train_every: int, warmup: int) -> dict:
@@ -102,10 +104,14 @@ def worker(env_id: str, n_seeds: int, steps: int, train_every: int, warmup: int)
 
 
 def launch(args, n_seeds: int, cpus: tuple[int, ...] | None = None) -> subprocess.Popen:
+    """A worker process; pinned to ``cpus`` as the bench pins its workers (affinity, and BLAS threads to match)."""
     cmd = [sys.executable, __file__, "--worker", str(n_seeds), "--env", args.env, "--steps", str(args.steps),
            "--train-every", str(args.train_every), "--warmup", str(args.warmup)]
-    pin = None if cpus is None else (lambda: os.sched_setaffinity(0, cpus))
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, preexec_fn=pin)
+    env = dict(os.environ)
+    if cpus is not None:
+        cmd += ["--cpus", ",".join(map(str, cpus))]
+        env.update({n: str(len(cpus)) for n in BLAS_THREAD_VARIABLES if n not in os.environ})
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env)
 
 
 def gather(procs) -> list[dict]:
@@ -143,9 +149,12 @@ def main() -> None:
     p.add_argument("--warmup", type=int, default=1_000, help="env steps before the first update")
     p.add_argument("--pin", action="store_true", help="also measure each layout of several processes pinned")
     p.add_argument("--worker", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--cpus", default=None, help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args()
     if args.worker is not None:
+        if args.cpus:  # before the worker imports jax, as the bench's workers do
+            os.sched_setaffinity(0, {int(c) for c in args.cpus.split(",")})
         print(json.dumps(worker(args.env, args.worker, args.steps + args.train_every, args.train_every, args.warmup)))
         return
 
@@ -154,12 +163,11 @@ def main() -> None:
     results = {"env": args.env, "batch_size": 256, "hidden": [256, 256], "train_every": args.train_every,
                "steps_per_seed": args.steps, "warmup": args.warmup, "jax": jax.__version__,
                "machine": f"{platform.machine()}, {os.cpu_count()} cores", "rows": []}
-    from acganirl.bench.runner import cpu_slots
-
     for layout in args.layouts:
         processes, seeds = parse_layout(layout)
         slots = cpu_slots(processes)
-        for pinned in (False, True) if args.pin and slots[0] is not None else (False,):
+        # unpinned, pinned, pinned, unpinned: neither setting always goes first
+        for pinned in (False, True, True, False) if args.pin and slots[0] is not None else (False,):
             rate = seed_steps_per_s(gather([launch(args, seeds, slot if pinned else None) for slot in slots]))
             results["rows"].append({"layout": layout, "processes": processes, "seeds_per_process": seeds,
                                     "pinned": pinned, "seed_steps_per_s": rate})

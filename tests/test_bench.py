@@ -21,7 +21,7 @@ from acganirl.bench.generator_reuse import generator_key, start_from_generator_p
 from acganirl.bench.keys import Store, config_key
 from acganirl.bench.runspec import expand
 from acganirl.bench.run_suite import run_suite
-from acganirl.bench.runner import cpu_slots
+from acganirl.bench.runner import _blas_threads, cpu_slots
 from acganirl.bench.suites import SMOKE, SUITES, Setting, load_suite_file, suite_from_dict, suite_to_dict
 from acganirl.cli import main as cli_main
 from acganirl.errors import UserError
@@ -134,16 +134,29 @@ def test_smoke_suite_local_runs_every_run_and_writes_the_report(smoke):
     assert "The virtual-sample-quality section took" in text.rsplit("## Every run", 1)[1]
     for r in rows:  # every run's directory is in the results directory
         assert (out / "runs" / Path(r["run_dir"]).name / "summary.json").is_file()
-    slot = len(os.sched_getaffinity(0)) // 2  # two workers: each pinned to half the CPUs, where there are two
-    for run_dir in filter(Path.is_dir, (root / "store").iterdir()):
-        assert all(len(a["cpus"]) == (slot or len(os.sched_getaffinity(0))) for a in attempts(run_dir))
+    if hasattr(os, "sched_getaffinity"):  # two workers, each pinned to its slot where there are 2 CPUs or more
+        slots = cpu_slots(2)
+        allowed = {tuple(sorted(os.sched_getaffinity(0)))} if slots[0] is None else set(slots)
+        for run_dir in filter(Path.is_dir, (root / "store").iterdir()):
+            assert attempts(run_dir) and all(tuple(a["cpus"]) in allowed for a in attempts(run_dir))
 
 
 def test_worker_slots_split_the_cpus_in_order_and_pin_nothing_they_cannot_split():
     assert cpu_slots(2, {0, 1}) == [(0,), (1,)]
-    assert cpu_slots(2, {4, 0, 2, 1, 3}) == [(0, 1), (2, 3)]  # in order, the odd one left out
+    assert cpu_slots(2, {4, 0, 2, 1, 3}) == [(0, 1, 2), (3, 4)]  # in order, every CPU in a slot
+    assert cpu_slots(3, {9, 2, 5, 7}) == [(2, 5), (7,), (9,)]
     assert cpu_slots(3, {0, 1}) == [None, None, None]  # more workers than CPUs: the OS shares them
     assert cpu_slots(1, {0, 1}) == [None]
+
+
+def test_a_pinned_worker_starts_with_thread_pools_of_its_slot_and_the_users_settings_stay(monkeypatch):
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    with _blas_threads((2, 3)):
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "2" and os.environ["OMP_NUM_THREADS"] == "7"
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "7"
+    with _blas_threads(None):  # an unpinned worker: nothing set
+        assert "OPENBLAS_NUM_THREADS" not in os.environ
 
 
 @pytest.mark.bench

@@ -14,6 +14,7 @@ import multiprocessing.connection
 import os
 import signal
 from collections import deque
+from contextlib import contextmanager
 
 from acganirl.bench.attempt import run_attempt
 from acganirl.bench.jobs import Job, report_attempt
@@ -42,16 +43,34 @@ def execute(jobs: list[Job], runner: str = "local", workers: int = 1, retries: i
 # --- local worker processes ------------------------------------------------------------------------
 def cpu_slots(workers: int, cpus: set[int] | None = None) -> list[tuple[int, ...] | None]:
     """One CPU set per worker slot: the CPUs this process may use (``cpus``), split in order into ``workers``
-    disjoint groups, so that runs at once do not share cores; ``[None] * workers`` (no pinning) for one worker
-    or more workers than CPUs. Two runs at once on this project's 2-core machine made 7-9% more gradient steps
-    in total pinned than not (BENCHMARKS.md, "Runs at once")."""
+    disjoint groups that cover them all (the first ``len(cpus) % workers`` one CPU larger), so that runs at once
+    do not share cores; ``[None] * workers`` (no pinning) for one worker, more workers than CPUs, or an OS
+    without CPU affinity. Runs at once on this project's 2-core machine are faster pinned (BENCHMARKS.md,
+    "Runs at once: one core each")."""
     if cpus is None and not hasattr(os, "sched_getaffinity"):  # not Linux: the OS places the workers
         return [None] * workers
     cpus = sorted(os.sched_getaffinity(0) if cpus is None else cpus)
     if workers < 2 or len(cpus) < workers:
         return [None] * workers
-    per = len(cpus) // workers
-    return [tuple(cpus[i * per:(i + 1) * per]) for i in range(workers)]
+    per, extra = divmod(len(cpus), workers)
+    starts = [i * per + min(i, extra) for i in range(workers + 1)]
+    return [tuple(cpus[starts[i]:starts[i + 1]]) for i in range(workers)]
+
+
+BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _blas_threads(cpus: tuple[int, ...] | None):
+    """While a worker is started: its BLAS and OpenMP thread pools sized to its slot (numpy, imported before the
+    worker can pin itself, reads these when it loads), unless the user set them."""
+    names = [n for n in BLAS_THREAD_VARIABLES if n not in os.environ] if cpus is not None else []
+    os.environ.update({n: str(len(cpus)) for n in names})
+    try:
+        yield
+    finally:
+        for n in names:
+            os.environ.pop(n, None)
 
 
 def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
@@ -70,7 +89,8 @@ def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
                 receive, send = context.Pipe(duplex=False)
                 process = context.Process(target=_worker_main, args=(send, job.config, str(job.path), cpus),
                                           name=f"bench-{job.path.name}")
-                process.start()
+                with _blas_threads(cpus):
+                    process.start()
                 send.close()
                 running[process.sentinel] = (job, number, process, receive, cpus)
             for sentinel in mp.connection.wait(list(running)):
@@ -80,7 +100,7 @@ def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
                 process.join()
                 receive.close()
                 if attempt is None:
-                    attempt = died(process.exitcode)
+                    attempt = died(process.exitcode, cpus)
                 if report_attempt(job, attempt, number, retries, log):
                     pending.append((job, number + 1))
     finally:
@@ -89,12 +109,13 @@ def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
             process.join()
 
 
-def died(exitcode: int | None) -> dict:
+def died(exitcode: int | None, cpus: tuple[int, ...] | None = None) -> dict:
     """The record of a worker process that ended without reporting (killed, out of memory, crashed)."""
     killed = exitcode is not None and exitcode < 0
     how = f"signal {signal.Signals(-exitcode).name}" if killed else f"exit code {exitcode}"
     return {"runner": "local", "ok": False, "error": f"WorkerDied: the worker process ended with {how}",
-            "traceback": None, "wall_time_s": None, "peak_rss_mb": None, "resumed_from": None}
+            "traceback": None, "wall_time_s": None, "peak_rss_mb": None, "resumed_from": None,
+            "cpus": None if cpus is None else list(cpus)}
 
 
 def _worker_main(send, config: dict, run_dir: str, cpus: tuple[int, ...] | None = None) -> None:
