@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from acganirl.bench.runner import BLAS_THREAD_VARIABLES, cpu_slots
+from acganirl.bench.runner import blas_threads, cpu_slots
 
 
 def worker(env_id: str, n_seeds: int, steps: int, train_every: int, warmup: int) -> dict:
@@ -107,11 +107,10 @@ def launch(args, n_seeds: int, cpus: tuple[int, ...] | None = None) -> subproces
     """A worker process; pinned to ``cpus`` as the bench pins its workers (affinity, and BLAS threads to match)."""
     cmd = [sys.executable, __file__, "--worker", str(n_seeds), "--env", args.env, "--steps", str(args.steps),
            "--train-every", str(args.train_every), "--warmup", str(args.warmup)]
-    env = dict(os.environ)
     if cpus is not None:
         cmd += ["--cpus", ",".join(map(str, cpus))]
-        env.update({n: str(len(cpus)) for n in BLAS_THREAD_VARIABLES if n not in os.environ})
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env)
+    with blas_threads(cpus):
+        return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
 
 
 def gather(procs) -> list[dict]:

@@ -21,7 +21,7 @@ from acganirl.bench.generator_reuse import generator_key, start_from_generator_p
 from acganirl.bench.keys import Store, config_key
 from acganirl.bench.runspec import expand
 from acganirl.bench.run_suite import run_suite
-from acganirl.bench.runner import _blas_threads, cpu_slots
+from acganirl.bench.runner import blas_threads, cpu_slots
 from acganirl.bench.suites import SMOKE, SUITES, Setting, load_suite_file, suite_from_dict, suite_to_dict
 from acganirl.cli import main as cli_main
 from acganirl.errors import UserError
@@ -152,10 +152,10 @@ def test_worker_slots_split_the_cpus_in_order_and_pin_nothing_they_cannot_split(
 def test_a_pinned_worker_starts_with_thread_pools_of_its_slot_and_the_users_settings_stay(monkeypatch):
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
     monkeypatch.setenv("OMP_NUM_THREADS", "7")
-    with _blas_threads((2, 3)):
+    with blas_threads((2, 3)):
         assert os.environ["OPENBLAS_NUM_THREADS"] == "2" and os.environ["OMP_NUM_THREADS"] == "7"
     assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "7"
-    with _blas_threads(None):  # an unpinned worker: nothing set
+    with blas_threads(None):  # an unpinned worker: nothing set
         assert "OPENBLAS_NUM_THREADS" not in os.environ
 
 

@@ -61,8 +61,8 @@ BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THR
 
 
 @contextmanager
-def _blas_threads(cpus: tuple[int, ...] | None):
-    """While a worker is started: its BLAS and OpenMP thread pools sized to its slot (numpy, imported before the
+def blas_threads(cpus: tuple[int, ...] | None):
+    """While a worker pinned to ``cpus`` is started: its BLAS and OpenMP thread pools sized to its slot (numpy, imported before the
     worker can pin itself, reads these when it loads), unless the user set them."""
     names = [n for n in BLAS_THREAD_VARIABLES if n not in os.environ] if cpus is not None else []
     os.environ.update({n: str(len(cpus)) for n in names})
@@ -89,7 +89,7 @@ def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
                 receive, send = context.Pipe(duplex=False)
                 process = context.Process(target=_worker_main, args=(send, job.config, str(job.path), cpus),
                                           name=f"bench-{job.path.name}")
-                with _blas_threads(cpus):
+                with blas_threads(cpus):
                     process.start()
                 send.close()
                 running[process.sentinel] = (job, number, process, receive, cpus)
@@ -109,7 +109,7 @@ def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
             process.join()
 
 
-def died(exitcode: int | None, cpus: tuple[int, ...] | None = None) -> dict:
+def died(exitcode: int | None, cpus: tuple[int, ...] | None) -> dict:
     """The record of a worker process that ended without reporting (killed, out of memory, crashed)."""
     killed = exitcode is not None and exitcode < 0
     how = f"signal {signal.Signals(-exitcode).name}" if killed else f"exit code {exitcode}"
@@ -118,7 +118,7 @@ def died(exitcode: int | None, cpus: tuple[int, ...] | None = None) -> dict:
             "cpus": None if cpus is None else list(cpus)}
 
 
-def _worker_main(send, config: dict, run_dir: str, cpus: tuple[int, ...] | None = None) -> None:
+def _worker_main(send, config: dict, run_dir: str, cpus: tuple[int, ...] | None) -> None:
     _die_with_parent()
     if cpus is not None:  # before jax is imported: XLA sizes its thread pool by the CPUs this process may use
         os.sched_setaffinity(0, cpus)
