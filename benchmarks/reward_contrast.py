@@ -8,8 +8,9 @@ its training demonstrations) and, optionally, retrain folders, and reports r_phi
 * on the run's replay (every transition of the generator and of pi_k when pi_k continued the
   generator's data), binned by the true reward of each transition, and the rank correlation of
   r_phi with the true reward over the replay;
+* on the last ``--last`` transitions of the run's own replay (pi_k's latest), binned by forward speed;
 * on the last ``--last`` transitions of each retrain's replay, beside their true reward, forward
-  speed (Hopper, Walker2d: observation 5 is the torso's x velocity) and torso height (observation 0).
+  speed and torso height (observation 0).
 
     python benchmarks/reward_contrast.py RUN_DIR [RUN_DIR/retrain-s1 ...] --out RUN_DIR/reward_contrast.md
 """
@@ -28,6 +29,9 @@ from acganirl.reward_export import load_reward
 from acganirl.shipped_data import shipped
 
 BINS = ((-np.inf, 0.5), (0.5, 1.5), (1.5, 2.5), (2.5, 3.5), (3.5, np.inf))
+SPEED_BINS = ((-np.inf, 1.0), (1.0, 2.0), (2.0, 2.5), (2.5, 3.0), (3.0, 3.5), (3.5, np.inf))
+X_VELOCITY = {"Hopper-v5": 5, "Walker2d-v5": 8, "HalfCheetah-v5": 8, "Ant-v5": 13}
+"""The observation index of the torso's forward (x) velocity: the first of qvel, after qpos without x (and y)."""
 
 
 def _replay(folder: Path) -> dict:
@@ -64,13 +68,22 @@ def main() -> None:
             lines.append(f"| run's replay, true reward in [{low:g}, {high:g}) | {inside.sum()} | "
                          f"{r_replay[inside].mean():.3f} | {replay['rewards'][inside].mean():.3f} |")
     rho = spearmanr(r_replay, replay["rewards"]).statistic
+    speed = X_VELOCITY[config["env_id"]]
+    latest = {k: v[-args.last:] for k, v in replay.items()}
+    r_latest, v_latest, v_demo = r_replay[-args.last:], latest["obs"][:, speed], demos.obs[:, speed]
+    lines.append(f"| training demonstrations' x velocity {v_demo.mean():.2f} +- {v_demo.std():.2f} | | | |")
+    for low, high in SPEED_BINS:
+        inside = (v_latest >= low) & (v_latest < high)
+        if inside.any():
+            lines.append(f"| run's last {len(r_latest)} transitions, x velocity in [{low:g}, {high:g}) | {inside.sum()} | "
+                         f"{r_latest[inside].mean():.3f} | {latest['rewards'][inside].mean():.3f} |")
     rows = []
     for folder in args.retrains:
         data = _replay(folder)
         last = {k: v[-args.last:] for k, v in data.items()}
         r = _rewards(reward, last["obs"], last["actions"])
         rows.append(f"| {folder.name}, its last {len(r)} transitions | {len(r)} | {r.mean():.3f} | "
-                    f"{last['rewards'].mean():.3f} (x velocity {last['obs'][:, 5].mean():.2f}, "
+                    f"{last['rewards'].mean():.3f} (x velocity {last['obs'][:, speed].mean():.2f}, "
                     f"height {last['obs'][:, 0].mean():.2f}) |")
     lines += rows + ["", f"Rank correlation of r_phi with the true reward over the run's replay "
                          f"({len(r_replay)} transitions): {rho:.2f}."]
