@@ -213,6 +213,14 @@ def assert_one_line_error(proc, message):
     assert len(lines) == 1 and lines[0].startswith("acganirl: error: ") and message in lines[0], proc.stderr
 
 
+def test_train_help_names_every_preset():
+    from acganirl.presets import PRESETS
+
+    proc = run_cli("train", "--help")
+    assert proc.returncode == 0, proc.stderr
+    assert "--preset {" + ",".join(PRESETS) + "}" in proc.stdout
+
+
 def test_train_rejects_bad_input_in_one_line(tmp_path):
     assert_one_line_error(run_cli("train", "--algo", "gail"), "unknown algorithm 'gail'")
     assert_one_line_error(run_cli("train", "--preset", "fast"), "unknown preset 'fast'")

@@ -140,13 +140,15 @@ def rl(
 TRAIN_USAGE = """AC-GAN-IRL, GAN-IRL, IRL or behaviour cloning on one env; writes a run directory with summary.json.
 
 Besides the config flags below:
-  --preset {paper,tuned}  the starting settings that the other flags change (default tuned; README, "Presets")
+  --preset {{{presets}}}
+                          the starting settings that the other flags change (default tuned; README, "Presets")
   --run-dir DIR           where the run writes (default runs/ALGO-ENV-sSEED)
   --resume DIR            continue the run in DIR from wherever it stopped (its own config is used);
                           with --steps N above its budget, extend the run to N interactions (its IRL phase
                           gets the extra ones; recorded in extensions.json)
 
 Example: acganirl train --algo ac-gan-irl --env Hopper-v5 --preset tuned --steps 200000 --seed 0"""
+"""The help's text; ``{presets}`` is filled with the names in :data:`acganirl.presets.PRESETS`."""
 
 
 def train(argv: list[str]) -> None:
@@ -155,7 +157,7 @@ def train(argv: list[str]) -> None:
 
     from acganirl.algorithms import ALGOS
     from acganirl.pipeline_config import PipelineConfig
-    from acganirl.presets import preset_config
+    from acganirl.presets import PRESETS, preset_config
 
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--preset", default="tuned")
@@ -182,7 +184,7 @@ def train(argv: list[str]) -> None:
     else:
         env = {"env_id": known.env_id} if known.env_id else {}
         config = tyro.cli(PipelineConfig, default=preset_config(known.preset, **env), args=rest, prog="acganirl train",
-                          description=TRAIN_USAGE)
+                          description=TRAIN_USAGE.format(presets=",".join(PRESETS)))
         from acganirl.pipeline import Pipeline
 
         pipeline = Pipeline(config, known.run_dir or Path("runs") / f"{config.algo}-{config.env_id}-s{config.seed}")
