@@ -8,7 +8,9 @@ its training demonstrations) and, optionally, retrain folders, and reports r_phi
 * on the run's replay (every transition of the generator and of pi_k when pi_k continued the
   generator's data), binned by the true reward of each transition, and the rank correlation of
   r_phi with the true reward over the replay;
-* on the last ``--last`` transitions of the run's own replay (pi_k's latest), binned by forward speed;
+* on the last ``--last`` transitions of the run's own replay (pi_k's latest), binned by forward speed
+  (the tasks of :data:`X_VELOCITY`), and the observations in which their mean differs most from the
+  demonstrations' (in the demonstrations' std);
 * on the last ``--last`` transitions of each retrain's replay, beside their true reward, forward
   speed and torso height (observation 0).
 
@@ -68,25 +70,32 @@ def main() -> None:
             lines.append(f"| run's replay, true reward in [{low:g}, {high:g}) | {inside.sum()} | "
                          f"{r_replay[inside].mean():.3f} | {replay['rewards'][inside].mean():.3f} |")
     rho = spearmanr(r_replay, replay["rewards"]).statistic
-    speed = X_VELOCITY[config["env_id"]]
+    speed = X_VELOCITY.get(config["env_id"])
     latest = {k: v[-args.last:] for k, v in replay.items()}
-    r_latest, v_latest, v_demo = r_replay[-args.last:], latest["obs"][:, speed], demos.obs[:, speed]
-    lines.append(f"| training demonstrations' x velocity {v_demo.mean():.2f} +- {v_demo.std():.2f} | | | |")
-    for low, high in SPEED_BINS:
-        inside = (v_latest >= low) & (v_latest < high)
-        if inside.any():
-            lines.append(f"| run's last {len(r_latest)} transitions, x velocity in [{low:g}, {high:g}) | {inside.sum()} | "
-                         f"{r_latest[inside].mean():.3f} | {latest['rewards'][inside].mean():.3f} |")
+    r_latest = r_replay[-args.last:]
+    if speed is not None:
+        v_latest, v_demo = latest["obs"][:, speed], demos.obs[:, speed]
+        lines.append(f"| training demonstrations' x velocity {v_demo.mean():.2f} +- {v_demo.std():.2f} | | | |")
+        for low, high in SPEED_BINS:
+            inside = (v_latest >= low) & (v_latest < high)
+            if inside.any():
+                lines.append(f"| run's last {len(r_latest)} transitions, x velocity in [{low:g}, {high:g}) | "
+                             f"{inside.sum()} | {r_latest[inside].mean():.3f} | {latest['rewards'][inside].mean():.3f} |")
+    gap = np.abs(latest["obs"].mean(0) - demos.obs.mean(0)) / np.maximum(demos.obs.std(0), 1e-8)
+    widest = ", ".join(f"{i}: {gap[i]:.2f}" for i in np.argsort(-gap)[:4])
     rows = []
     for folder in args.retrains:
         data = _replay(folder)
         last = {k: v[-args.last:] for k, v in data.items()}
         r = _rewards(reward, last["obs"], last["actions"])
         rows.append(f"| {folder.name}, its last {len(r)} transitions | {len(r)} | {r.mean():.3f} | "
-                    f"{last['rewards'].mean():.3f} (x velocity {last['obs'][:, speed].mean():.2f}, "
-                    f"height {last['obs'][:, 0].mean():.2f}) |")
+                    f"{last['rewards'].mean():.3f} ("
+                    + ("" if speed is None else f"x velocity {last['obs'][:, speed].mean():.2f}, ")
+                    + f"height {last['obs'][:, 0].mean():.2f}) |")
     lines += rows + ["", f"Rank correlation of r_phi with the true reward over the run's replay "
-                         f"({len(r_replay)} transitions): {rho:.2f}."]
+                         f"({len(r_replay)} transitions): {rho:.2f}.",
+                     "", f"Observations whose mean over the run's last {len(r_latest)} transitions differs most from the "
+                         f"training demonstrations', in the demonstrations' std (index: gap): {widest}."]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out is not None:
