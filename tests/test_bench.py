@@ -353,10 +353,10 @@ def test_a_failing_run_is_retried_and_reported_with_its_error(tmp_path, capsys):
     assert "s0: " + error["error"][:40] in table and error["error"] in report.split("## Failed runs")[1]
 
 
-def test_keys_ignore_progress_and_checkpoints_but_not_settings():
+def test_keys_ignore_progress_checkpoints_and_the_online_evaluation_but_not_settings():
     spec = expand(SMOKE)[0]
     c = spec.config
-    quiet = c.replace(policy=c.policy.replace(progress=True, checkpoint_every=123))
+    quiet = c.replace(policy=c.policy.replace(progress=True, checkpoint_every=123, evaluate_online=False))
     assert config_key(quiet) == spec.key
     assert config_key(c.replace(policy=c.policy.replace(noise_scale=0.3))) != spec.key
     assert config_key(json.loads(json.dumps(dataclasses.asdict(c)))) == spec.key

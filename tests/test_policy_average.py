@@ -55,6 +55,20 @@ def test_without_the_average_nothing_changes():
     assert ONLINE_RETURN not in learner.evaluations[-1]
 
 
+def test_without_the_online_evaluation_the_run_learns_the_same(tmp_path):
+    both = Learner(TrainConfig(policy_average=0.05, **TINY), run_dir=tmp_path / "both")
+    both.run()
+    averaged_only = Learner(TrainConfig(policy_average=0.05, evaluate_online=False, **TINY), run_dir=tmp_path / "one")
+    averaged_only.run()
+    for a, b in zip(leaves((both.actor_average, both.state.actor_params, both.state.critic_params)),
+                    leaves((averaged_only.actor_average, averaged_only.state.actor_params,
+                            averaged_only.state.critic_params))):
+        np.testing.assert_array_equal(a, b)
+    rows, rows_one = without_wall_times(tmp_path / "both" / "metrics.csv"), without_wall_times(tmp_path / "one" / "metrics.csv")
+    assert all(ONLINE_RETURN not in row for row in rows_one)
+    assert [{k: v for k, v in row.items() if k != ONLINE_RETURN} for row in rows] == rows_one
+
+
 def test_a_resumed_run_repeats_the_uninterrupted_one_average_included(tmp_path):
     cfg = TrainConfig(policy_average=0.05, **{**TINY, "total_steps": 1400, "eval_every": 100, "checkpoint_every": 200})
     full = Learner(cfg, run_dir=tmp_path / "full")

@@ -96,6 +96,9 @@ class TrainConfig:
     average's, while exploration (and the behaviour density) stays the online actor's, whose evaluation
     return is logged beside it as ``eval_online_return_mean``. The average is updated once per update
     call, the rate compounded over the call's actor steps: avg <- avg + (1 - (1 - rate)^k) (actor - avg)."""
+    evaluate_online: bool = True
+    """With ``policy_average``, also evaluate the online actor at every evaluation (``eval_online_return_mean``).
+    A diagnostic only: it doubles the evaluation episodes and changes nothing the run learns."""
     progress: bool = True
     """Show a progress bar with interactions, steps/s and the last evaluation return."""
 

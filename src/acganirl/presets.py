@@ -98,7 +98,8 @@ def few_demo(base: PipelineConfig) -> PipelineConfig:
     ``make demo``'s seed 1 pi_k then held 1000 at every evaluation, where with r_phi itself it fell to about
     180 three times). In both phases the policy is an average of the actor's parameters
     (:data:`POLICY_AVERAGE`): evaluations, D_vir, the warm start and the saved policy read it, the online
-    actor explores. pi_k continues the generator's data (``warm_start_replay``: its replay starts as the
+    actor explores, and is not evaluated (``evaluate_online``: half the evaluation episodes, the same learning).
+    pi_k continues the generator's data (``warm_start_replay``: its replay starts as the
     generator's, no random-action phase) and r_phi has D's gradient penalty (weight 10). On Hopper-v5-strong,
     one episode, seed 0 (BENCHMARKS.md): with neither, pi_k fell from the generator's 3,085 to about 1,000
     (standing still to the time limit) and ended at 0.33 of the expert; with the replay, 1.11 after a dip to
@@ -109,8 +110,8 @@ def few_demo(base: PipelineConfig) -> PipelineConfig:
     one Hopper-v5-strong episode) was at 1,750 after 90,000 interactions.
     """
     cfg = tuned(base)
-    generator = _td3(cfg.generator).replace(train_every=50, policy_average=POLICY_AVERAGE)
-    policy = _td3(cfg.policy).replace(policy_average=POLICY_AVERAGE)
+    generator = _td3(cfg.generator).replace(train_every=50, policy_average=POLICY_AVERAGE, evaluate_online=False)
+    policy = _td3(cfg.policy).replace(policy_average=POLICY_AVERAGE, evaluate_online=False)
     return replace(cfg, generator=generator, policy=policy, generator_steps=150_000, virtual_steps=15_000,
                    generator_reward=replace(cfg.generator_reward, steps_per_update=5), warm_start=True,
                    warm_start_replay=True, maxent=replace(cfg.maxent, average=0.1, grad_penalty=10.0))

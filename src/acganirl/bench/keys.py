@@ -20,8 +20,9 @@ from acganirl.config import from_dict, to_dict
 from acganirl.pipeline_config import PipelineConfig, read_extensions
 from acganirl.run_files import CONFIG
 
-KEY_IGNORED = ("progress", "checkpoint_every")
-"""Fields left out of the key: a progress bar, and checkpoints (a resumed run repeats an uninterrupted one)."""
+KEY_IGNORED = ("progress", "checkpoint_every", "evaluate_online")
+"""Fields left out of the key: a progress bar, checkpoints (a resumed run repeats an uninterrupted one), and
+the online actor's diagnostic evaluation (on separate environments: the run learns the same)."""
 
 
 def config_key(config: PipelineConfig | dict) -> str:

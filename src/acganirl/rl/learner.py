@@ -181,7 +181,7 @@ class Learner:
         self.metrics = self.episodes_log = self.losses_log = self.tb = None
         if run_dir is not None:
             self.run_dir = RunDir.open_existing(run_dir) if _resume else RunDir.create(run_dir, to_dict(config), overwrite)
-            averaged = [ONLINE_RETURN] if config.policy_average is not None else []
+            averaged = [ONLINE_RETURN] if self.evaluates_online else []
             self.metrics = CsvLog(self.run_dir.path / run_files.METRICS, METRIC_FIELDS + extra + averaged)
             self.episodes_log = CsvLog(self.run_dir.path / run_files.EPISODES, EPISODE_FIELDS)
             self.losses_log = CsvLog(self.run_dir.path / run_files.LOSSES, LOSS_FIELDS + extra)
@@ -246,6 +246,11 @@ class Learner:
     def policy_params(self):
         """The run's policy's parameters: the actor's average with ``policy_average``, else the actor's."""
         return self.actor_average if self.actor_average is not None else self.state.actor_params
+
+    @property
+    def evaluates_online(self) -> bool:
+        """Evaluations also score the online actor (``policy_average`` with ``evaluate_online``)."""
+        return self.config.policy_average is not None and self.config.evaluate_online
 
     def policy(self) -> HostActor:
         """The run's deterministic policy (:attr:`policy_params`) as a numpy function obs -> action."""
@@ -388,7 +393,7 @@ class Learner:
             **self.last_losses,
             "wall_time_s": self.wall_time_s(),
         }
-        if self.actor_average is not None:
+        if self.evaluates_online:
             with self.profile.time("evaluation"):
                 online = evaluate(self.online_policy(), self.eval_env, cfg.eval_episodes, cfg.seed + EVAL_SEED_OFFSET)
             row[ONLINE_RETURN] = online.mean
