@@ -85,3 +85,14 @@ def test_recent_sampling_draws_only_the_newest_transitions_across_the_ring_wrap(
     assert values == {9, 10, 11, 12}
     assert set(buf.gather(idx)["log_probs"].astype(int)) == {-9, -10, -11, -12}
     assert set(buf.gather(buf.sample_recent_indices(np.random.default_rng(0), (2000,), 50))["obs"][:, 0].astype(int)) == set(range(3, 13))
+
+
+def test_latest_returns_the_newest_transitions_oldest_first_across_the_ring_wrap():
+    buf = ReplayBuffer(capacity=5, obs_dim=1, action_dim=1)
+    for i in range(3):
+        buf.add([i], [0.0], float(i), [i + 1], False)
+    np.testing.assert_array_equal(buf.latest(10)["rewards"], [0, 1, 2])  # fewer than asked: all of them
+    for i in range(3, 8):
+        buf.add([i], [0.0], float(i), [i + 1], False)
+    np.testing.assert_array_equal(buf.latest(3)["rewards"], [5, 6, 7])
+    np.testing.assert_array_equal(buf.latest(5)["obs"][:, 0], [3, 4, 5, 6, 7])

@@ -18,7 +18,7 @@ from acganirl.bc import BCConfig
 from acganirl.config import TrainConfig
 from acganirl.errors import UserError
 from acganirl.irl.reward import MaxEntReward
-from acganirl.pipeline import Pipeline, PipelineConfig, resume_pipeline, run_pipeline
+from acganirl.pipeline import Pipeline, PipelineConfig, demo_split, resume_pipeline, run_pipeline
 from acganirl.presets import preset_config
 from acganirl.reward_export import LearnedRewardWrapper, load_reward, retrain, run_policy_config
 
@@ -182,6 +182,14 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     assert (cfg.seed, cfg.total_steps, result.interactions) == (3, 400, 400)
     assert learner.reward_params is not None and (tmp_path / "run" / "retrain-s3" / "metrics.csv").is_file()
     assert learner.evaluations  # the comparison below has rows to compare
+    check = json.loads((tmp_path / "run" / "retrain-s3" / "reward_check.json").read_text())
+    demos, _, _ = demo_split(tiny("irl", policy=policy))
+    assert check["retrain_latest"]["transitions"] == 400 and check["demonstrations"]["transitions"] == len(demos.obs)
+    reward = load_reward(tmp_path / "run" / "reward.msgpack")
+    latest = learner.buffer.latest(400)
+    assert check["retrain_latest"]["r_phi"] == pytest.approx(float(reward(latest["obs"], latest["actions"]).mean()))
+    assert check["overrated"] == (check["retrain_latest"]["r_phi"] > check["demonstrations"]["r_phi"]
+                                  and check["retrain_latest"]["true_reward"] < check["demonstrations"]["true_reward"])
     longer, result = retrain(tmp_path / "run", steps=600, seed=3, progress=False)  # resumes and extends
     assert (longer.config.total_steps, result.interactions) == (600, 600)
     assert [row["interactions"] for row in longer.evaluations[:len(learner.evaluations)]] == \

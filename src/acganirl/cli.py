@@ -19,6 +19,7 @@ from tyro.conf import Positional
 from acganirl.bench.command import bench
 from acganirl.config import TrainConfig
 from acganirl.errors import UserError
+from acganirl.run_files import REWARD_CHECK
 
 if TYPE_CHECKING:
     from acganirl.summary import RunSummary
@@ -277,6 +278,16 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
     trained, result = run_retrain(run_dir, steps, seed, progress=progress, learner=learner)
     print(f"retrained on the learned reward of {run_dir}: true-reward return final {result.final_eval_return:.1f}, "
           f"best {result.best_eval_return:.1f} after {result.interactions} interactions; run directory {trained.run_dir.path}")
+    check_file = trained.run_dir.path / REWARD_CHECK
+    if check_file.is_file():
+        import json
+
+        check = json.loads(check_file.read_text())
+        demo, mine = check["demonstrations"], check["retrain_latest"]
+        print(f"r_phi per step: {mine['r_phi']:.2f} on the retrain's last {mine['transitions']} transitions (true reward "
+              f"{mine['true_reward']:.2f}), {demo['r_phi']:.2f} on the demonstrations (true reward {demo['true_reward']:.2f})"
+              + ("; r_phi pays this policy more than the demonstrations for less true reward: it overrates what the "
+                 "policy found" if check["overrated"] else ""))
     summary = Path(run_dir) / "summary.json"
     if summary.is_file():
         import json

@@ -6,7 +6,8 @@ is a plain callable ``reward(obs, action) -> r`` on batches in the environment's
 units, and :class:`LearnedRewardWrapper` puts it into any Gymnasium env.
 ``retrain`` trains a fresh policy from scratch on the frozen reward and
 reports its true-reward return: the test that IRL recovered a reward, not only
-a policy.
+a policy. :func:`reward_check` then says whether r_phi pays what the new policy
+does more than the demonstrations (a state r_phi overrates).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet
 from acganirl.pairs import PairScaler
-from acganirl.run_files import CHECKPOINT, CONFIG, REWARD
+from acganirl.run_files import CHECKPOINT, CONFIG, REWARD, REWARD_CHECK
 
 
 def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
@@ -139,7 +140,8 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     generator's, the phase that learned from scratch), else DDPG's defaults with 2,000
     random steps (a bare reward file). Nothing of the run's policy is copied: the actor and critic
     start from the new seed's initialisation. A retrain stopped before its budget resumes from its
-    checkpoint in ``out`` (``steps`` above its budget extends it).
+    checkpoint in ``out`` (``steps`` above its budget extends it). When it ends, ``out/reward_check.json`` holds
+    :func:`reward_check` of its replay (where the run folder has its demonstrations).
     """
     from acganirl.rl.learner import Learner
 
@@ -155,5 +157,43 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
         fresh.extend(max(steps, fresh.config.total_steps))
     else:
         fresh = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
-    return fresh, fresh.run()
+    result = fresh.run()
+    check = reward_check(run_dir, reward, fresh.buffer)
+    if check is not None:
+        write_reward_check(out, check)
+    return fresh, result
 
+
+
+CHECK_TRANSITIONS = 50_000
+"""How many of a retrain's latest transitions :func:`reward_check` scores."""
+
+
+def reward_check(run_dir: str | os.PathLike, reward: LearnedReward, buffer, last: int = CHECK_TRANSITIONS) -> dict | None:
+    """r_phi per step on the run's training demonstrations and on the ``last`` latest transitions of a retrain's
+    replay ``buffer``, each beside its true reward per step; None for a bare reward file (no demonstrations).
+
+    ``overrated`` is True where r_phi pays the retrain's transitions more than the demonstrations while their
+    true reward is lower: the fresh policy has found a state that r_phi overrates (on Walker2d-v5, a crouched
+    stand paid 6.65 per step against the demonstration's 5.39; BENCHMARKS.md).
+    """
+    from acganirl.pipeline_config import demo_split, read_pipeline_config
+    from acganirl.rundir import RunDir
+
+    path = Path(run_dir)
+    if not (path / CONFIG).is_file() or buffer.size == 0:
+        return None
+    demos, _, _ = demo_split(read_pipeline_config(RunDir.open_existing(path)))
+    latest = buffer.latest(last)
+    check = {"demonstrations": {"transitions": len(demos.obs), "r_phi": float(reward(demos.obs, demos.actions).mean()),
+                                "true_reward": float(np.mean(demos.rewards))},
+             "retrain_latest": {"transitions": len(latest["obs"]),
+                                "r_phi": float(reward(latest["obs"], latest["actions"]).mean()),
+                                "true_reward": float(latest["rewards"].mean())}}
+    demo, mine = check["demonstrations"], check["retrain_latest"]
+    check["overrated"] = bool(mine["r_phi"] > demo["r_phi"] and mine["true_reward"] < demo["true_reward"])
+    return check
+
+
+def write_reward_check(out: str | os.PathLike, check: dict) -> None:
+    atomic_write_bytes(Path(out) / REWARD_CHECK, (json.dumps(check, indent=1) + "\n").encode())

@@ -5,6 +5,7 @@ phase of a pipeline run)::
 
     config.json  provenance.json  metrics.csv  episodes.csv  losses.csv  tb/  checkpoint.pkl  result.json
     profile.json (where the wall time went, :mod:`acganirl.rl.profile`)
+    reward_check.json (a retrain's folder: what r_phi pays its latest transitions and the demonstrations)
 
 A pipeline run's folder (:mod:`acganirl.pipeline`) adds::
 
@@ -39,6 +40,7 @@ TENSORBOARD = "tb"
 CHECKPOINT = "checkpoint.pkl"
 RESULT = "result.json"
 PROFILE = "profile.json"
+REWARD_CHECK = "reward_check.json"
 
 # --- a pipeline run's folder -------------------------------------------------------------------
 SPLIT = "split.json"

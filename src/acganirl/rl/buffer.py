@@ -56,6 +56,11 @@ class ReplayBuffer:
         """The transitions at ``indices`` (any shape), one array per field."""
         return {name: getattr(self, name)[indices] for name in self.FIELDS}
 
+    def latest(self, n: int) -> dict[str, np.ndarray]:
+        """The ``n`` most recently added transitions (all of them if fewer), oldest first."""
+        n = min(n, self.size)
+        return self.gather((self.cursor - np.arange(n, 0, -1)) % self.capacity)
+
     def sample(self, rng: np.random.Generator, shape) -> dict[str, np.ndarray]:
         return self.gather(self.sample_indices(rng, shape))
 
