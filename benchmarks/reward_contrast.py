@@ -14,7 +14,9 @@ its training demonstrations) and, optionally, retrain folders, and reports r_phi
 * on the last ``--last`` transitions of each retrain's replay, beside their true reward, forward
   speed and torso height (observation 0);
 * with ``--policy-episodes N``, on N episodes of the run's saved final policy (``policy.msgpack``),
-  the same columns: what r_phi pays the policy the run ended with, where its replay was not kept.
+  the same columns: what r_phi pays the policy the run ended with, where its replay was not kept;
+* with ``--other-runs RUN ...``, what each other run's reward pays the same retrain transitions and its own
+  training demonstrations: whether a state the retrain found is overrated by this reward alone.
 
     python benchmarks/reward_contrast.py RUN_DIR [RUN_DIR/retrain-s1 ...] [--policy-episodes 5] --out RUN_DIR/reward_contrast.md
 """
@@ -57,6 +59,20 @@ def _policy_episodes(path: Path, env_id: str, episodes: int) -> dict:
     return {k: np.concatenate([e[k] for e in runs]) for k in ("obs", "actions", "rewards")}
 
 
+def _other_rewards_lines(runs: list[Path], samples: list[tuple[str, dict]]) -> list[str]:
+    """A table: each other run's r_phi per step on its own training demonstrations and on each of ``samples``."""
+    lines = ["", "| reward of | its training demonstrations | " + " | ".join(name for name, _ in samples) + " |",
+             "|---|---|" + "---|" * len(samples)]
+    for run in runs:
+        reward = load_reward(run / "reward.msgpack")
+        config = json.loads((run / "config.json").read_text())
+        split = json.loads((run / "split.json").read_text())
+        demos = shipped(config["demo_set"])[0].select(split["train"])
+        cells = [f"{_rewards(reward, d['obs'], d['actions']).mean():.2f}" for _, d in samples]
+        lines.append(f"| {run.name} | {_rewards(reward, demos.obs, demos.actions).mean():.2f} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def _run_replay_lines(reward, replay: dict, demos, env_id: str, last: int) -> list[str]:
     """Table rows on the run's own replay (by true reward, and its last ``last`` by speed), then the
     paragraphs of the rank correlation and the widest observation gaps (after an empty line)."""
@@ -93,6 +109,7 @@ def main() -> None:
     parser.add_argument("--last", type=int, default=5000)
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--policy-episodes", type=int, default=0)
+    parser.add_argument("--other-runs", type=Path, nargs="*", default=[])
     args = parser.parse_args()
     reward = load_reward(args.run / "reward.msgpack")
     config = json.loads((args.run / "config.json").read_text())
@@ -125,6 +142,8 @@ def main() -> None:
                     + f"height {data['obs'][:, 0].mean():.2f}) |")
     table_end = next((i for i, line in enumerate(run_lines) if line == ""), len(run_lines))
     lines += run_lines[:table_end] + rows + run_lines[table_end:]
+    if args.other_runs and samples:
+        lines += _other_rewards_lines(args.other_runs, samples)
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out is not None:
