@@ -68,6 +68,7 @@ def test_a_wrong_demo_set_is_one_line(changes, message):
     ({"demos": "x.npz", "demo_set": "Hopper-v5-strong"}, "either demos"),
     ({"maxent": MaxEntConfig(input_noise=-0.1)}, "maxent.input_noise is a std: it must be non-negative, got -0.1"),
     ({"maxent": MaxEntConfig(input_noise=float("nan"))}, "maxent.input_noise is a std"),
+    ({"maxent": MaxEntConfig(ensemble=0)}, "maxent.ensemble is a number of r_phi networks: at least 1, got 0"),
 ])
 def test_bad_few_demo_settings_are_one_line(changes, message):
     with pytest.raises(UserError, match=message):

@@ -161,3 +161,57 @@ def test_input_noise_perturbs_both_batches_by_its_std_and_only_what_r_phi_trains
     by_hand, _ = maxent_loss(net, config, params, *with_input_noise(0.3, noise_key, small_e, small_s), gp_key)
     np.testing.assert_allclose(float(noisy), float(by_hand), rtol=1e-6)
     assert abs(float(noisy) - float(clean)) > 1e-4
+
+
+def _toy_reward_problem(rng, n_expert=200, n_samples=400):
+    from acganirl.rl.buffer import ReplayBuffer
+
+    expert = {"obs": rng.normal(1.0, 0.2, (n_expert, 2)).astype(np.float32),
+              "actions": np.full((n_expert, 1), 0.5, np.float32)}
+    scaler = PairScaler.from_data(expert["obs"], np.array([-1.0]), np.array([1.0]))
+    buffer = ReplayBuffer(n_samples, 2, 1)
+    for _ in range(n_samples):
+        buffer.add(rng.normal(-1.0, 0.5, 2), rng.uniform(-1, 1, 1), 0.0, np.zeros(2), False, np.log(0.5))
+    return expert, scaler, buffer
+
+
+def test_an_ensemble_reads_the_mean_of_its_networks_each_with_its_own_loss_and_round_trips(tmp_path):
+    from acganirl.irl.reward import maxent_loss, reward_heads
+    from acganirl.reward_export import load_reward, save_reward
+
+    expert, scaler, buffer = _toy_reward_problem(np.random.default_rng(0))
+    config = MaxEntConfig(hidden=(16,), batch_size=32, steps_per_update=5, lr=3e-3, grad_penalty=1.0, ensemble=3)
+    reward = MaxEntReward(config, expert, scaler, seed=0)
+    assert all(leaf.shape[0] == 3 for leaf in jax.tree.leaves(reward.params))
+    head = lambda params, k: jax.tree.map(lambda x: x[k], params)  # noqa: E731
+    obs, actions = scaler.obs(expert["obs"][:20]), scaler.actions(expert["actions"][:20])
+    per_head = np.asarray(reward_heads(reward.net, reward.params, obs, actions, heads=3))
+    assert per_head.shape == (3, 20) and not np.allclose(per_head[0], per_head[1])  # different initialisations
+    for k in range(3):
+        np.testing.assert_allclose(per_head[k], reward.net.apply(head(reward.params, k), obs, actions), rtol=1e-6)
+    np.testing.assert_allclose(reward.reward_fn(reward.params, expert["obs"][:20], expert["actions"][:20], None),
+                               per_head.mean(axis=0), rtol=1e-6)
+    # the ensemble's loss is the sum of each network's loss with its own split of the key
+    batch = {**scaler.pairs(buffer.gather(np.arange(32))), "log_probs": buffer.log_probs[:32]}
+    demo = {**scaler.pairs({k: expert[k][:32] for k in ("obs", "actions")}), "log_probs": np.zeros(32, np.float32)}
+    key = jax.random.key(7)
+    total, _ = reward.loss(reward.params, demo, batch, key)
+    keys = jax.random.split(key, 3)
+    each = [maxent_loss(reward.net, config, head(reward.params, k), demo, batch, keys[k])[0] for k in range(3)]
+    np.testing.assert_allclose(float(total), float(sum(each)), rtol=1e-5)
+    before = reward.update(buffer)
+    for _ in range(20):
+        after = reward.update(buffer)
+    assert after["reward_expert_mean"] - after["reward_sample_mean"] > before["reward_expert_mean"] - before["reward_sample_mean"]
+    save_reward(tmp_path / "reward.msgpack", reward, "Toy-v0")
+    loaded = load_reward(tmp_path / "reward.msgpack")
+    assert loaded.heads == 3
+    np.testing.assert_allclose(loaded(expert["obs"][:20], expert["actions"][:20]),
+                               reward.reward_fn(reward.params, expert["obs"][:20], expert["actions"][:20], None), rtol=1e-5)
+
+
+def test_one_network_is_stored_unstacked_as_before():
+    expert, scaler, _ = _toy_reward_problem(np.random.default_rng(0))
+    one = MaxEntReward(MaxEntConfig(hidden=(16,)), expert, scaler, seed=0)
+    plain = one.net.init(jax.random.key(0), np.zeros((1, 2)), np.zeros((1, 1)))
+    assert [x.shape for x in jax.tree.leaves(one.params)] == [x.shape for x in jax.tree.leaves(plain)]

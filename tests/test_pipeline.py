@@ -374,3 +374,17 @@ def test_warm_start_replay_continues_the_generators_data_and_resumes_bit_for_bit
     assert resumed["policy"]["final_return"] == pytest.approx(reference["policy"]["final_return"])
     full, part = (without_wall_times(tmp_path / name / "irl" / "metrics.csv") for name in ("reference", "run"))
     assert full == part
+
+
+def test_an_ensemble_reward_runs_end_to_end_is_exported_and_retrains(tmp_path):
+    config = tiny("ac-gan-irl", maxent=dataclasses.replace(tiny("irl").maxent, ensemble=2, hidden=(32, 32)))
+    summary = run_pipeline(config, tmp_path / "run")
+    assert summary["interactions"]["total"] == config.total_steps
+    reward = load_reward(tmp_path / "run" / "reward.msgpack")
+    assert reward.heads == 2 and all(leaf.shape[0] == 2 for leaf in jax.tree.leaves(reward.params))
+    obs, action = np.zeros((4, 3), np.float32), np.zeros((4, 1), np.float32)
+    assert reward(obs, action).shape == (4,) and np.all(np.isfinite(reward(obs, action)))
+    resumed = resume_pipeline(tmp_path / "run")  # the finished run reads its checkpointed ensemble back
+    assert resumed["interactions"] == summary["interactions"]
+    _, result = retrain(tmp_path / "run", steps=400, seed=3, progress=False)
+    assert result.interactions == 400

@@ -212,6 +212,13 @@ class MaxEntConfig:
     average: float = 0.0
     """Polyak rate of the reward the policy reads: after each update call, phi_bar <- (1 - average) * phi_bar +
     average * phi, and pi_k's batches (and the exported reward) use phi_bar; 0 reads r_phi itself."""
+    ensemble: int = 1
+    """Number of r_phi networks, each from its own initialisation, each trained on the same batches by its own
+    eq. 24 loss (its own importance weights); the reward the policy reads and the exported reward is their mean.
+    Off the data, one network can extrapolate far upward where the others do not: a fresh policy retrained on
+    one Walker2d-v5 reward stood crouched at 6.65 per step, more than that reward paid the demonstration (5.39),
+    where 11 other rewards paid the same transitions 0.23-1.94 (BENCHMARKS.md, "Walker2d-v5: the recommended
+    row's reward, from scratch"). 1: one network, stored as before."""
 
 
 @dataclass(frozen=True)

@@ -115,6 +115,8 @@ def check_pipeline_config(config: PipelineConfig) -> None:
         raise UserError("critic_warmup_steps refits a warm-started critic: set warm_start too")
     if not config.maxent.input_noise >= 0:  # NaN too
         raise UserError(f"maxent.input_noise is a std: it must be non-negative, got {config.maxent.input_noise}")
+    if not (isinstance(config.maxent.ensemble, int) and config.maxent.ensemble >= 1):
+        raise UserError(f"maxent.ensemble is a number of r_phi networks: at least 1, got {config.maxent.ensemble}")
     if algo.has_irl_phase and config.policy.noise != "gaussian":
         raise UserError("the MaxEnt phase needs action densities: policy.noise must be 'gaussian'")
 

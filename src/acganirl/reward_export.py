@@ -24,7 +24,7 @@ from flax import serialization
 from acganirl.config import TrainConfig
 from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
-from acganirl.irl.reward import RewardNet
+from acganirl.irl.reward import RewardNet, read_reward
 from acganirl.pairs import PairScaler
 from acganirl.run_files import CHECKPOINT, CONFIG, REWARD, REWARD_CHECK
 
@@ -35,7 +35,8 @@ def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
     payload = {
         "format": "acganirl-reward-1",
         "env_id": env_id,
-        "network": {"hidden": list(cfg.hidden), "output": cfg.output, "state_only": cfg.state_only},
+        "network": {"hidden": list(cfg.hidden), "output": cfg.output, "state_only": cfg.state_only,
+                    "ensemble": cfg.ensemble},
         "scaler": reward.scaler.to_dict(),
         "params": jax.device_get(reward.params),
     }
@@ -49,12 +50,13 @@ class LearnedReward:
         self.env_id = env_id
         self.params = params
         self.net = RewardNet(tuple(network["hidden"]), network["output"], bool(network["state_only"]))
+        self.heads = int(network.get("ensemble", 1))  # files written before ensembles hold one network
         self.scaler = scaler
-        self._apply = jax.jit(lambda p, o, a: self.net.apply(p, self.scaler.obs(o), self.scaler.actions(a)))
+        self._apply = jax.jit(self.reward_fn)
 
-    def reward_fn(self, params, obs, action, next_obs):
-        """The :data:`acganirl.rl.ddpg.RewardFn` form, for training on the frozen reward."""
-        return self.net.apply(params, self.scaler.obs(obs), self.scaler.actions(action))
+    def reward_fn(self, params, obs, action, next_obs=None):
+        """The :data:`acganirl.rl.ddpg.RewardFn` form, for training on the frozen reward (an ensemble's mean)."""
+        return read_reward(self.net, params, self.scaler.obs(obs), self.scaler.actions(action), self.heads)
 
     def __call__(self, obs, action) -> np.ndarray:
         obs, action = np.asarray(obs, np.float32), np.asarray(action, np.float32)

@@ -75,6 +75,26 @@ class RewardNet(nn.Module):
         return jax.nn.softplus(r) if self.output == "softplus" else r
 
 
+def reward_heads(net: RewardNet, params, obs, action, heads: int = 1):
+    """r_phi of each network: shape [heads, N] for an ensemble (``params`` stacked on a leading axis of ``heads``),
+    [N] for one network (``heads == 1``, its parameters unstacked)."""
+    if heads == 1:
+        return net.apply(params, obs, action)
+    return jax.vmap(net.apply, in_axes=(0, None, None))(params, obs, action)
+
+
+def read_reward(net: RewardNet, params, obs, action, heads: int = 1):
+    """The reward a policy reads: the networks' mean (:attr:`MaxEntConfig.ensemble`)."""
+    r = reward_heads(net, params, obs, action, heads)
+    return r if heads == 1 else r.mean(axis=0)
+
+
+def init_reward_params(net: RewardNet, key, obs_dim: int, act_dim: int, heads: int = 1):
+    """One network's parameters, or ``heads`` networks' from split keys, stacked on a leading axis."""
+    init = lambda k: net.init(k, jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim)))  # noqa: E731
+    return init(key) if heads == 1 else jax.vmap(init)(jax.random.split(key, heads))
+
+
 @struct.dataclass
 class RewardState:
     params: dict
@@ -140,7 +160,7 @@ class MaxEntReward:
         self.tx = optax.adam(config.lr)
         obs_dim, act_dim = self.real["obs"].shape[1], self.real["actions"].shape[1]
         init_key, key = jax.random.split(jax.random.key(seed))
-        params = self.net.init(init_key, jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim)))
+        params = init_reward_params(self.net, init_key, obs_dim, act_dim, config.ensemble)
         self.state = RewardState(params, self.tx.init(params), key)
         self.average_params = jax.tree.map(jnp.copy, params) if config.average > 0 else None
         self.rng = np.random.default_rng([seed, 2])
@@ -158,14 +178,21 @@ class MaxEntReward:
             self.average_params = jax.tree.map(jnp.copy, self.state.params)
 
     def reward_fn(self, params, obs, action, next_obs):
-        return self.net.apply(params, self.scaler.obs(obs), self.scaler.actions(action))
+        return read_reward(self.net, params, self.scaler.obs(obs), self.scaler.actions(action), self.config.ensemble)
+
+    def loss(self, params, expert, samples, key):
+        """:func:`maxent_loss`; for an ensemble, the sum of each network's own loss (each with its own split of
+        ``key``), so that each network's gradient is its own, with the diagnostics averaged over the networks."""
+        if self.config.ensemble == 1:
+            return maxent_loss(self.net, self.config, params, expert, samples, key)
+        keys = jax.random.split(key, self.config.ensemble)
+        losses, metrics = jax.vmap(lambda p, k: maxent_loss(self.net, self.config, p, expert, samples, k))(params, keys)
+        return losses.sum(), jax.tree.map(jnp.mean, metrics)
 
     def _scan_update(self, state: RewardState, expert, samples):
-        cfg = self.config
-
         def step(state, batches):
             key, sub = jax.random.split(state.key)
-            loss = lambda p: maxent_loss(self.net, cfg, p, *batches, sub)  # noqa: E731
+            loss = lambda p: self.loss(p, *batches, sub)  # noqa: E731
             grads, metrics = jax.grad(loss, has_aux=True)(state.params)
             return RewardState(*apply_gradients(self.tx, state.params, state.opt_state, grads), key), metrics
 
