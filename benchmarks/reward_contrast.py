@@ -34,7 +34,10 @@ from scipy.stats import spearmanr
 from acganirl.envs import EVAL_SEED_OFFSET, make_env
 from acganirl.reward_export import load_reward
 from acganirl.rollout import rollout
-from acganirl.shipped_data import load_expert, shipped
+from acganirl.pipeline_config import demo_split, read_pipeline_config
+from acganirl.rl.buffer import ReplayBuffer
+from acganirl.rundir import RunDir
+from acganirl.shipped_data import load_expert
 
 BINS = ((-np.inf, 0.5), (0.5, 1.5), (1.5, 2.5), (2.5, 3.5), (3.5, np.inf))
 SPEED_BINS = ((-np.inf, 1.0), (1.0, 2.0), (2.0, 2.5), (2.5, 3.0), (3.0, 3.5), (3.5, np.inf))
@@ -43,19 +46,25 @@ X_VELOCITY = {"Hopper-v5": 5, "Walker2d-v5": 8, "HalfCheetah-v5": 8, "Ant-v5": 1
 
 
 def _replay(folder: Path) -> dict:
-    buffer = pickle.loads((folder / "checkpoint.pkl").read_bytes())["buffer"]
-    n = buffer["size"]
-    return {k: buffer[k][:n] for k in ("obs", "actions", "rewards")}
+    """A learner folder's replay, oldest transition first (across the ring's wrap)."""
+    buffer = ReplayBuffer.from_state_dict(pickle.loads((folder / "checkpoint.pkl").read_bytes())["buffer"])
+    return {k: v for k, v in buffer.latest(buffer.size).items() if k in ("obs", "actions", "rewards")}
+
+
+def _training_demos(run: Path):
+    """The demonstrations the run trained on (its episodes, subsampled as it was), as the run rebuilt them."""
+    return demo_split(read_pipeline_config(RunDir.open_existing(run)))[0]
 
 
 def _rewards(reward, obs, actions, chunk: int = 8192) -> np.ndarray:
     return np.concatenate([reward(obs[i:i + chunk], actions[i:i + chunk]) for i in range(0, len(obs), chunk)])
 
 
-def _policy_episodes(path: Path, env_id: str, episodes: int) -> dict:
-    """The transitions of ``episodes`` deterministic episodes of a saved policy, from the evaluation seeds."""
+def _policy_episodes(path: Path, env_id: str, seed: int, episodes: int) -> dict:
+    """The transitions of ``episodes`` deterministic episodes of a saved policy, from the run's evaluation seeds."""
     policy, _ = load_expert(path, env_id)
-    runs = rollout(policy, make_env(env_id), seeds=range(EVAL_SEED_OFFSET, EVAL_SEED_OFFSET + episodes))
+    start = seed + EVAL_SEED_OFFSET
+    runs = rollout(policy, make_env(env_id), seeds=range(start, start + episodes))
     return {k: np.concatenate([e[k] for e in runs]) for k in ("obs", "actions", "rewards")}
 
 
@@ -65,9 +74,7 @@ def _other_rewards_lines(runs: list[Path], samples: list[tuple[str, dict]]) -> l
              "|---|---|" + "---|" * len(samples)]
     for run in runs:
         reward = load_reward(run / "reward.msgpack")
-        config = json.loads((run / "config.json").read_text())
-        split = json.loads((run / "split.json").read_text())
-        demos = shipped(config["demo_set"])[0].select(split["train"])
+        demos = _training_demos(run)
         cells = [f"{_rewards(reward, d['obs'], d['actions']).mean():.2f}" for _, d in samples]
         lines.append(f"| {run.name} | {_rewards(reward, demos.obs, demos.actions).mean():.2f} | " + " | ".join(cells) + " |")
     return lines
@@ -113,9 +120,7 @@ def main() -> None:
     args = parser.parse_args()
     reward = load_reward(args.run / "reward.msgpack")
     config = json.loads((args.run / "config.json").read_text())
-    split = json.loads((args.run / "split.json").read_text())
-    train, _, _ = shipped(config["demo_set"])
-    demos = train.select(split["train"])
+    demos = _training_demos(args.run)
     lines = [f"# r_phi of {args.run}", "", "| pairs | transitions | r_phi per step | true reward per step |",
              "|---|---|---|---|"]
     r_demo = _rewards(reward, demos.obs, demos.actions)
@@ -133,7 +138,8 @@ def main() -> None:
                 {k: v[-args.last:] for k, v in _replay(folder).items()}) for folder in args.retrains]
     if args.policy_episodes:
         samples.append((f"the run's final policy, {args.policy_episodes} episodes",
-                        _policy_episodes(args.run / "policy.msgpack", config["env_id"], args.policy_episodes)))
+                        _policy_episodes(args.run / "policy.msgpack", config["env_id"], config["seed"],
+                                         args.policy_episodes)))
     rows = []
     for name, data in samples:
         r = _rewards(reward, data["obs"], data["actions"])

@@ -213,5 +213,7 @@ def test_an_ensemble_reads_the_mean_of_its_networks_each_with_its_own_loss_and_r
 def test_one_network_is_stored_unstacked_as_before():
     expert, scaler, _ = _toy_reward_problem(np.random.default_rng(0))
     one = MaxEntReward(MaxEntConfig(hidden=(16,)), expert, scaler, seed=0)
-    plain = one.net.init(jax.random.key(0), np.zeros((1, 2)), np.zeros((1, 1)))
-    assert [x.shape for x in jax.tree.leaves(one.params)] == [x.shape for x in jax.tree.leaves(plain)]
+    init_key, _ = jax.random.split(jax.random.key(0))  # MaxEntReward's own split of its seed
+    plain = one.net.init(init_key, np.zeros((1, 2)), np.zeros((1, 1)))
+    for got, want in zip(jax.tree.leaves(one.params), jax.tree.leaves(plain), strict=True):
+        np.testing.assert_array_equal(got, want)

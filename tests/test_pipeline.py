@@ -20,7 +20,8 @@ from acganirl.errors import UserError
 from acganirl.irl.reward import MaxEntReward
 from acganirl.pipeline import Pipeline, PipelineConfig, demo_split, resume_pipeline, run_pipeline
 from acganirl.presets import preset_config
-from acganirl.reward_export import LearnedRewardWrapper, load_reward, retrain, run_policy_config
+from acganirl.reward_export import LearnedRewardWrapper, load_reward, overrates, retrain, run_policy_config
+from acganirl.shipped_data import DEFAULT_DATA_DIR
 
 TINY = TrainConfig(learning_starts=300, train_every=300, eval_every=600, eval_episodes=1, progress=False)
 
@@ -184,12 +185,13 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     assert learner.evaluations  # the comparison below has rows to compare
     check = json.loads((tmp_path / "run" / "retrain-s3" / "reward_check.json").read_text())
     demos, _, _ = demo_split(tiny("irl", policy=policy))
-    assert check["retrain_latest"]["transitions"] == 400 and check["demonstrations"]["transitions"] == len(demos.obs)
+    acted = 400 - TINY.learning_starts  # the random-action steps before learning_starts are not the policy's
+    assert check["retrain_latest"]["transitions"] == acted and check["demonstrations"]["transitions"] == len(demos.obs)
     reward = load_reward(tmp_path / "run" / "reward.msgpack")
-    latest = learner.buffer.latest(400)
-    assert check["retrain_latest"]["r_phi"] == pytest.approx(float(reward(latest["obs"], latest["actions"]).mean()))
-    assert check["overrated"] == (check["retrain_latest"]["r_phi"] > check["demonstrations"]["r_phi"]
-                                  and check["retrain_latest"]["true_reward"] < check["demonstrations"]["true_reward"])
+    latest = learner.buffer.latest(acted)
+    assert check["retrain_latest"]["r_phi"] == pytest.approx(float(reward(latest["obs"], latest["actions"]).mean()), rel=1e-5)
+    assert check["retrain_latest"]["true_reward"] == pytest.approx(float(latest["rewards"].mean()), rel=1e-6)
+    assert check["demonstrations"]["r_phi"] == pytest.approx(float(reward(demos.obs, demos.actions).mean()), rel=1e-5)
     longer, result = retrain(tmp_path / "run", steps=600, seed=3, progress=False)  # resumes and extends
     assert (longer.config.total_steps, result.interactions) == (600, 600)
     assert [row["interactions"] for row in longer.evaluations[:len(learner.evaluations)]] == \
@@ -376,6 +378,24 @@ def test_warm_start_replay_continues_the_generators_data_and_resumes_bit_for_bit
     assert full == part
 
 
+def test_overrated_means_more_r_phi_for_less_true_reward_than_the_demonstrations():
+    demos = {"r_phi": 5.39, "true_reward": 3.98}
+    assert overrates(demos, {"r_phi": 6.65, "true_reward": 0.99})  # Walker2d-v5's crouch
+    assert not overrates(demos, {"r_phi": 4.08, "true_reward": 3.66})  # paid less than the demonstrations
+    assert not overrates(demos, {"r_phi": 6.65, "true_reward": 4.50})  # paid more, and worth more
+
+
+def test_a_retrain_whose_demonstrations_moved_keeps_its_result_and_skips_the_check(tmp_path):
+    demos = tmp_path / "demos.npz"
+    demos.write_bytes((DEFAULT_DATA_DIR / "demos" / "Pendulum-v1.npz").read_bytes())
+    run_pipeline(tiny("irl", demos=str(demos), n_demos=4), tmp_path / "run")
+    demos.unlink()
+    learner, result = retrain(tmp_path / "run", steps=400, seed=3, progress=False)
+    assert result.interactions == 400 and (tmp_path / "run" / "retrain-s3" / "result.json").is_file()
+    check = json.loads((tmp_path / "run" / "retrain-s3" / "reward_check.json").read_text())
+    assert set(check) == {"skipped"} and "demos.npz" in check["skipped"]
+
+
 def test_an_ensemble_reward_runs_end_to_end_is_exported_and_retrains(tmp_path):
     config = tiny("ac-gan-irl", maxent=dataclasses.replace(tiny("irl").maxent, ensemble=2, hidden=(32, 32)))
     summary = run_pipeline(config, tmp_path / "run")
@@ -384,7 +404,9 @@ def test_an_ensemble_reward_runs_end_to_end_is_exported_and_retrains(tmp_path):
     assert reward.heads == 2 and all(leaf.shape[0] == 2 for leaf in jax.tree.leaves(reward.params))
     obs, action = np.zeros((4, 3), np.float32), np.zeros((4, 1), np.float32)
     assert reward(obs, action).shape == (4,) and np.all(np.isfinite(reward(obs, action)))
+    before = reward(obs + 0.3, action + 0.2)
     resumed = resume_pipeline(tmp_path / "run")  # the finished run reads its checkpointed ensemble back
     assert resumed["interactions"] == summary["interactions"]
+    np.testing.assert_array_equal(load_reward(tmp_path / "run" / "reward.msgpack")(obs + 0.3, action + 0.2), before)
     _, result = retrain(tmp_path / "run", steps=400, seed=3, progress=False)
     assert result.interactions == 400

@@ -283,11 +283,14 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
         import json
 
         check = json.loads(check_file.read_text())
-        demo, mine = check["demonstrations"], check["retrain_latest"]
-        print(f"r_phi per step: {mine['r_phi']:.2f} on the retrain's last {mine['transitions']} transitions (true reward "
-              f"{mine['true_reward']:.2f}), {demo['r_phi']:.2f} on the demonstrations (true reward {demo['true_reward']:.2f})"
-              + ("; r_phi pays this policy more than the demonstrations for less true reward: it overrates what the "
-                 "policy found" if check["overrated"] else ""))
+        if "skipped" in check:
+            print(f"reward check skipped: {check['skipped']}")
+        else:
+            demo, mine = check["demonstrations"], check["retrain_latest"]
+            print(f"r_phi per step: {mine['r_phi']:.2f} on the retrain's last {mine['transitions']} transitions (true "
+                  f"reward {mine['true_reward']:.2f}), {demo['r_phi']:.2f} on the demonstrations (true reward "
+                  f"{demo['true_reward']:.2f})" + ("; r_phi pays this policy more than the demonstrations for less true "
+                                                  "reward: it overrates what the policy found" if check["overrated"] else ""))
     summary = Path(run_dir) / "summary.json"
     if summary.is_file():
         import json

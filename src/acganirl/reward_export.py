@@ -160,7 +160,10 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     else:
         fresh = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
     result = fresh.run()
-    check = reward_check(run_dir, reward, fresh.buffer)
+    try:
+        check = reward_check(run_dir, reward, fresh.buffer, fresh.config.learning_starts)
+    except UserError as exc:  # the retrain itself is done and kept: only the check is skipped
+        check = {"skipped": str(exc)}
     if check is not None:
         write_reward_check(out, check)
     return fresh, result
@@ -171,30 +174,41 @@ CHECK_TRANSITIONS = 50_000
 """How many of a retrain's latest transitions :func:`reward_check` scores."""
 
 
-def reward_check(run_dir: str | os.PathLike, reward: LearnedReward, buffer, last: int = CHECK_TRANSITIONS) -> dict | None:
-    """r_phi per step on the run's training demonstrations and on the ``last`` latest transitions of a retrain's
-    replay ``buffer``, each beside its true reward per step; None for a bare reward file (no demonstrations).
-
-    ``overrated`` is True where r_phi pays the retrain's transitions more than the demonstrations while their
-    true reward is lower: the fresh policy has found a state that r_phi overrates (on Walker2d-v5, a crouched
-    stand paid 6.65 per step against the demonstration's 5.39; BENCHMARKS.md).
-    """
+def reward_check(run_dir: str | os.PathLike, reward: LearnedReward, buffer, learning_starts: int = 0,
+                 last: int = CHECK_TRANSITIONS) -> dict | None:
+    """r_phi per step on the run's training demonstrations and on the latest ``last`` transitions of a retrain's
+    replay ``buffer`` (never its first ``learning_starts``, the random actions), each beside its true reward per
+    step, and :func:`overrates` of the two; None for a bare reward file (no demonstrations) or a retrain that
+    has not acted yet. A run whose demonstrations cannot be read again (a moved ``demos`` file) raises
+    :class:`UserError`."""
     from acganirl.pipeline_config import demo_split, read_pipeline_config
     from acganirl.rundir import RunDir
 
     path = Path(run_dir)
-    if not (path / CONFIG).is_file() or buffer.size == 0:
+    n = min(last, buffer.size - learning_starts)
+    if not (path / CONFIG).is_file() or n <= 0:
         return None
     demos, _, _ = demo_split(read_pipeline_config(RunDir.open_existing(path)))
-    latest = buffer.latest(last)
-    check = {"demonstrations": {"transitions": len(demos.obs), "r_phi": float(reward(demos.obs, demos.actions).mean()),
+    latest = buffer.latest(n)
+    check = {"demonstrations": {"transitions": len(demos.obs), "r_phi": _mean_reward(reward, demos.obs, demos.actions),
                                 "true_reward": float(np.mean(demos.rewards))},
-             "retrain_latest": {"transitions": len(latest["obs"]),
-                                "r_phi": float(reward(latest["obs"], latest["actions"]).mean()),
+             "retrain_latest": {"transitions": n, "r_phi": _mean_reward(reward, latest["obs"], latest["actions"]),
                                 "true_reward": float(latest["rewards"].mean())}}
-    demo, mine = check["demonstrations"], check["retrain_latest"]
-    check["overrated"] = bool(mine["r_phi"] > demo["r_phi"] and mine["true_reward"] < demo["true_reward"])
+    check["overrated"] = overrates(check["demonstrations"], check["retrain_latest"])
     return check
+
+
+def overrates(demonstrations: dict, latest: dict) -> bool:
+    """r_phi pays the retrain's transitions more per step than the demonstrations while their true reward is lower:
+    the fresh policy has found a state that r_phi overrates (on Walker2d-v5, a crouched stand paid 6.65 per step
+    against the demonstration's 5.39; BENCHMARKS.md). Each dict has ``r_phi`` and ``true_reward`` per step."""
+    return bool(latest["r_phi"] > demonstrations["r_phi"] and latest["true_reward"] < demonstrations["true_reward"])
+
+
+def _mean_reward(reward: LearnedReward, obs, actions, chunk: int = 8192) -> float:
+    """The mean of r_phi over many pairs, scored in chunks of a fixed size (bounded memory, one compiled shape)."""
+    total = sum(float(reward(obs[i:i + chunk], actions[i:i + chunk]).sum()) for i in range(0, len(obs), chunk))
+    return total / len(obs)
 
 
 def write_reward_check(out: str | os.PathLike, check: dict) -> None:

@@ -22,7 +22,8 @@ from acganirl.run_files import CONFIG
 
 KEY_IGNORED = ("progress", "checkpoint_every", "evaluate_online")
 """Fields left out of the key: a progress bar, checkpoints (a resumed run repeats an uninterrupted one), and
-the online actor's diagnostic evaluation (on separate environments: the run learns the same)."""
+the online actor's diagnostic evaluation (on separate environments: the run learns the same, though its wall
+seconds differ; a wall-clock comparison should not reuse a run made with the other setting)."""
 
 
 def config_key(config: PipelineConfig | dict) -> str:
