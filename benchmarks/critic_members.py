@@ -12,7 +12,6 @@ loss computing both critics to read the first.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from pathlib import Path
@@ -24,7 +23,7 @@ import numpy as np
 from acganirl.config import AgentConfig
 from acganirl.rl.ddpg import DDPG, td_target
 from acganirl.rl.normalizer import normalize
-from throughput import random_batch  # noqa: E402  (benchmarks/, run as a script)
+from throughput import random_batch, report  # noqa: E402  (benchmarks/, run as a script)
 
 
 class VmappedPair(DDPG):
@@ -79,10 +78,7 @@ def main() -> None:
                "speed_up_best": rates["member by member"]["best_steps_per_s"] / rates["vmapped pair"]["best_steps_per_s"],
                "speed_up_median": (rates["member by member"]["median_steps_per_s"]
                                    / rates["vmapped pair"]["median_steps_per_s"])}
-    print(json.dumps(results, indent=1))
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(results, indent=1) + "\n")
+    report(results, args.out)
 
 
 if __name__ == "__main__":

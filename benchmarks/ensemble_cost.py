@@ -11,7 +11,6 @@ in one process, so both see the same machine.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from pathlib import Path
@@ -23,7 +22,7 @@ from acganirl.config import AgentConfig, MaxEntConfig
 from acganirl.irl.reward import MaxEntReward
 from acganirl.pairs import PairScaler
 from acganirl.rl.ddpg import DDPG
-from throughput import random_batch  # noqa: E402  (benchmarks/, run as a script)
+from throughput import random_batch, report  # noqa: E402  (benchmarks/, run as a script)
 
 
 def main() -> None:
@@ -60,10 +59,7 @@ def main() -> None:
                            "act_dim": act_dim, "steps_per_call": args.steps, "rounds": args.rounds, "heads": args.heads},
                "load_average_at_start": os.getloadavg()[0], "rates": rates,
                "slowdown_median": float(np.median(seconds[args.heads]) / np.median(seconds[1]))}
-    print(json.dumps(results, indent=1))
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(results, indent=1) + "\n")
+    report(results, args.out)
 
 
 if __name__ == "__main__":

@@ -67,6 +67,14 @@ def small_matmul_rate(size: int = 256, count: int = 2000) -> float:
     return 2 * size**3 * count / best_of(lambda: f(x).block_until_ready(), 3) / 1e9
 
 
+def report(results: dict, out: Path | None) -> None:
+    """Print ``results`` as JSON and, with ``out``, write them there (its folder made if needed)."""
+    print(json.dumps(results, indent=1))
+    if out:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(results, indent=1) + "\n")
+
+
 def random_batch(agent: DDPG, steps: int, obs_dim: int, act_dim: int, rng: np.random.Generator) -> dict:
     """A pre-sampled batch of random transitions for ``steps`` gradient steps of ``agent``'s update."""
     shape = agent.batch_shape(steps)
