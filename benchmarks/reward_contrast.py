@@ -32,10 +32,10 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from acganirl.envs import EVAL_SEED_OFFSET, make_env
-from acganirl.reward_export import load_reward
-from acganirl.rollout import rollout
 from acganirl.pipeline_config import demo_split, read_pipeline_config
+from acganirl.reward_export import load_reward
 from acganirl.rl.buffer import ReplayBuffer
+from acganirl.rollout import rollout
 from acganirl.rundir import RunDir
 from acganirl.shipped_data import load_expert
 
@@ -56,10 +56,6 @@ def _training_demos(run: Path):
     return demo_split(read_pipeline_config(RunDir.open_existing(run)))[0]
 
 
-def _rewards(reward, obs, actions, chunk: int = 8192) -> np.ndarray:
-    return np.concatenate([reward(obs[i:i + chunk], actions[i:i + chunk]) for i in range(0, len(obs), chunk)])
-
-
 def _policy_episodes(path: Path, env_id: str, seed: int, episodes: int) -> dict:
     """The transitions of ``episodes`` deterministic episodes of a saved policy, from the run's evaluation seeds."""
     policy, _ = load_expert(path, env_id)
@@ -75,8 +71,8 @@ def _other_rewards_lines(runs: list[Path], samples: list[tuple[str, dict]]) -> l
     for run in runs:
         reward = load_reward(run / "reward.msgpack")
         demos = _training_demos(run)
-        cells = [f"{_rewards(reward, d['obs'], d['actions']).mean():.2f}" for _, d in samples]
-        lines.append(f"| {run.name} | {_rewards(reward, demos.obs, demos.actions).mean():.2f} | " + " | ".join(cells) + " |")
+        cells = [f"{reward(d['obs'], d['actions']).mean():.2f}" for _, d in samples]
+        lines.append(f"| {run.name} | {reward(demos.obs, demos.actions).mean():.2f} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -84,7 +80,7 @@ def _run_replay_lines(reward, replay: dict, demos, env_id: str, last: int) -> li
     """Table rows on the run's own replay (by true reward, and its last ``last`` by speed), then the
     paragraphs of the rank correlation and the widest observation gaps (after an empty line)."""
     lines = []
-    r_replay = _rewards(reward, replay["obs"], replay["actions"])
+    r_replay = reward(replay["obs"], replay["actions"])
     for low, high in BINS:
         inside = (replay["rewards"] >= low) & (replay["rewards"] < high)
         if inside.any():
@@ -123,7 +119,7 @@ def main() -> None:
     demos = _training_demos(args.run)
     lines = [f"# r_phi of {args.run}", "", "| pairs | transitions | r_phi per step | true reward per step |",
              "|---|---|---|---|"]
-    r_demo = _rewards(reward, demos.obs, demos.actions)
+    r_demo = reward(demos.obs, demos.actions)
     lines.append(f"| training demonstrations | {len(r_demo)} | {r_demo.mean():.3f} | {demos.rewards.mean():.3f} |")
     speed = X_VELOCITY.get(config["env_id"])
     if speed is not None:
@@ -142,7 +138,7 @@ def main() -> None:
                                          args.policy_episodes)))
     rows = []
     for name, data in samples:
-        r = _rewards(reward, data["obs"], data["actions"])
+        r = reward(data["obs"], data["actions"])
         rows.append(f"| {name} | {len(r)} | {r.mean():.3f} | {data['rewards'].mean():.3f} ("
                     + ("" if speed is None else f"x velocity {data['obs'][:, speed].mean():.2f}, ")
                     + f"height {data['obs'][:, 0].mean():.2f}) |")

@@ -206,6 +206,8 @@ def test_an_ensemble_reads_the_mean_of_its_networks_each_with_its_own_loss_and_r
     save_reward(tmp_path / "reward.msgpack", reward, "Toy-v0")
     loaded = load_reward(tmp_path / "reward.msgpack")
     assert loaded.heads == 3
+    np.testing.assert_allclose(loaded(expert["obs"][:20], expert["actions"][:20], chunk=7),  # scored in 3 pieces
+                               loaded(expert["obs"][:20], expert["actions"][:20]), rtol=1e-6)
     np.testing.assert_allclose(loaded(expert["obs"][:20], expert["actions"][:20]),
                                reward.reward_fn(reward.params, expert["obs"][:20], expert["actions"][:20], None), rtol=1e-5)
 

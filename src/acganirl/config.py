@@ -94,8 +94,8 @@ class TrainConfig:
     """Polyak rate, per actor gradient step, of an exponential moving average of the actor's parameters.
     With it the average is the run's policy: evaluations, the result and the saved policy are the
     average's, while exploration (and the behaviour density) stays the online actor's, whose evaluation
-    return is logged beside it as ``eval_online_return_mean`` (with ``evaluate_online``). The average is updated once per update
-    call, the rate compounded over the call's actor steps: avg <- avg + (1 - (1 - rate)^k) (actor - avg)."""
+    return is logged beside it as ``eval_online_return_mean`` (with ``evaluate_online``). The average is
+    updated once per update call, the rate compounded over the call's actor steps: avg <- avg + (1 - (1 - rate)^k) (actor - avg)."""
     evaluate_online: bool = True
     """With ``policy_average``, also evaluate the online actor at every evaluation (``eval_online_return_mean``).
     A diagnostic only: it doubles the evaluation episodes and changes nothing the run learns."""
@@ -214,7 +214,8 @@ class MaxEntConfig:
     average * phi, and pi_k's batches (and the exported reward) use phi_bar; 0 reads r_phi itself."""
     ensemble: int = 1
     """Number of r_phi networks, each from its own initialisation, each trained on the same batches (with its own
-    draw of ``input_noise``) by its own eq. 24 loss (its own importance weights); the reward the policy reads and the exported reward is their mean.
+    draw of ``input_noise``) by its own eq. 24 loss (its own importance weights); the reward the policy reads and
+    the exported reward is their mean.
     Off the data, one network can extrapolate far upward where the others do not: a fresh policy retrained on
     one Walker2d-v5 reward stood crouched at 6.65 per step, more than that reward paid the demonstration (5.39),
     where 11 other rewards paid the same transitions 0.23-1.94 (BENCHMARKS.md, "Walker2d-v5: the recommended

@@ -58,10 +58,13 @@ class LearnedReward:
         """The :data:`acganirl.rl.ddpg.RewardFn` form, for training on the frozen reward (an ensemble's mean)."""
         return read_reward(self.net, params, self.scaler.obs(obs), self.scaler.actions(action), self.heads)
 
-    def __call__(self, obs, action) -> np.ndarray:
+    def __call__(self, obs, action, chunk: int = 8192) -> np.ndarray:
+        """r_phi of one pair or a batch; a batch is scored ``chunk`` pairs at a time (bounded memory, few shapes)."""
         obs, action = np.asarray(obs, np.float32), np.asarray(action, np.float32)
         single = obs.ndim == 1
-        r = np.asarray(self._apply(self.params, obs.reshape(-1, obs.shape[-1]), action.reshape(-1, action.shape[-1])))
+        obs, action = obs.reshape(-1, obs.shape[-1]), action.reshape(-1, action.shape[-1])
+        r = np.concatenate([np.asarray(self._apply(self.params, obs[i:i + chunk], action[i:i + chunk]))
+                            for i in range(0, len(obs), chunk)] or [np.zeros(0, np.float32)])
         return r[0] if single else r
 
 
@@ -169,7 +172,6 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     return fresh, result
 
 
-
 CHECK_TRANSITIONS = 50_000
 """How many of a retrain's latest transitions :func:`reward_check` scores."""
 
@@ -190,9 +192,9 @@ def reward_check(run_dir: str | os.PathLike, reward: LearnedReward, buffer, lear
         return None
     demos, _, _ = demo_split(read_pipeline_config(RunDir.open_existing(path)))
     latest = buffer.latest(n)
-    check = {"demonstrations": {"transitions": len(demos.obs), "r_phi": _mean_reward(reward, demos.obs, demos.actions),
+    check = {"demonstrations": {"transitions": len(demos.obs), "r_phi": float(reward(demos.obs, demos.actions).mean()),
                                 "true_reward": float(np.mean(demos.rewards))},
-             "retrain_latest": {"transitions": n, "r_phi": _mean_reward(reward, latest["obs"], latest["actions"]),
+             "retrain_latest": {"transitions": n, "r_phi": float(reward(latest["obs"], latest["actions"]).mean()),
                                 "true_reward": float(latest["rewards"].mean())}}
     check["overrated"] = overrates(check["demonstrations"], check["retrain_latest"])
     return check
@@ -203,12 +205,6 @@ def overrates(demonstrations: dict, latest: dict) -> bool:
     the fresh policy has found a state that r_phi overrates (on Walker2d-v5, a crouched stand paid 6.65 per step
     against the demonstration's 5.39; BENCHMARKS.md). Each dict has ``r_phi`` and ``true_reward`` per step."""
     return bool(latest["r_phi"] > demonstrations["r_phi"] and latest["true_reward"] < demonstrations["true_reward"])
-
-
-def _mean_reward(reward: LearnedReward, obs, actions, chunk: int = 8192) -> float:
-    """The mean of r_phi over many pairs, scored in chunks of a fixed size (bounded memory, one compiled shape)."""
-    total = sum(float(reward(obs[i:i + chunk], actions[i:i + chunk]).sum()) for i in range(0, len(obs), chunk))
-    return total / len(obs)
 
 
 def write_reward_check(out: str | os.PathLike, check: dict) -> None:
