@@ -4,10 +4,12 @@ import dataclasses
 
 import jax
 import numpy as np
+import pytest
 
 from acganirl.adversarial.gan import GANConfig, NoiseGAN
 from acganirl.bc import BCConfig, train_bc
 from acganirl.config import TrainConfig
+from acganirl.errors import UserError
 from acganirl.envs import EVAL_SEED_OFFSET, evaluate, make_env
 from acganirl.irl.reward import MaxEntConfig, MaxEntReward
 from acganirl.pairs import PairScaler
@@ -219,3 +221,24 @@ def test_one_network_is_stored_unstacked_as_before():
     plain = one.net.init(init_key, np.zeros((1, 2)), np.zeros((1, 1)))
     for got, want in zip(jax.tree.leaves(one.params), jax.tree.leaves(plain), strict=True):
         np.testing.assert_array_equal(got, want)
+
+
+def test_a_pair_scaler_with_obs_dims_reads_only_the_leading_dimensions():
+    rng = np.random.default_rng(0)
+    obs = rng.normal(2.0, 3.0, (100, 5)).astype(np.float32)
+    full = PairScaler.from_data(obs, np.array([-1.0]), np.array([1.0]))
+    head = PairScaler.from_data(obs, np.array([-1.0]), np.array([1.0]), obs_dims=2)
+    assert head.obs_width == 2 and full.obs_width == 5
+    np.testing.assert_array_equal(head.obs(obs), full.obs(obs)[:, :2])
+    changed = obs.copy()
+    changed[:, 2:] += 100.0  # the dimensions not read
+    np.testing.assert_array_equal(head.obs(changed), head.obs(obs))
+    raw = head.raw_obs(head.obs(obs[:3]))  # full width again: the read dimensions back, the rest at the mean
+    assert raw.shape == (3, 5)
+    np.testing.assert_allclose(raw[:, :2], obs[:3, :2], rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(raw[:, 2:], np.broadcast_to(obs.mean(0)[2:], (3, 3)), rtol=1e-5)
+    again = PairScaler.from_dict(head.to_dict())
+    assert again.obs_dims == 2 and PairScaler.from_dict(full.to_dict()).obs_dims is None
+    for bad in (0, 6):
+        with pytest.raises(UserError, match=f"pair_obs_dims={bad}: the observations have 5 dimensions"):
+            PairScaler.from_data(obs, np.array([-1.0]), np.array([1.0]), obs_dims=bad)

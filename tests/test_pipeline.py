@@ -410,3 +410,26 @@ def test_an_ensemble_reward_runs_end_to_end_is_exported_and_retrains(tmp_path):
     np.testing.assert_array_equal(load_reward(tmp_path / "run" / "reward.msgpack")(obs + 0.3, action + 0.2), before)
     _, result = retrain(tmp_path / "run", steps=400, seed=3, progress=False)
     assert result.interactions == 400
+
+
+@pytest.mark.parametrize("algo", ["ac-gan-irl", "gan-irl"])
+def test_with_pair_obs_dims_d_and_r_phi_read_only_those_dimensions(algo, tmp_path):
+    pipeline = Pipeline(tiny(algo, pair_obs_dims=2), tmp_path / "run")
+    pipeline.train()
+    assert pipeline.counter.count == 1_800
+    if algo == "ac-gan-irl":  # D's first layer takes 2 observation dimensions and the action
+        kernel = jax.tree.leaves(pipeline.generator.reward_learner.params)
+        assert min(leaf.shape[0] for leaf in kernel if leaf.ndim == 2) == 3
+    with np.load(tmp_path / "run" / "virtual_demos.npz") as virtual:  # D_vir keeps the env's width
+        assert virtual["obs"].shape[1] == 3
+    reward = load_reward(tmp_path / "run" / "reward.msgpack")
+    assert reward.scaler.obs_dims == 2
+    obs, action = np.zeros((4, 3), np.float32), np.full((4, 1), 0.5, np.float32)
+    moved = obs.copy()
+    moved[:, 2] = 5.0  # the angular velocity: not read
+    np.testing.assert_array_equal(reward(moved, action), reward(obs, action))
+    moved[:, 0] = -0.7
+    assert not np.array_equal(reward(moved, action), reward(obs, action))
+    with pytest.raises(UserError, match="pair_obs_dims=4: the observations have 3 dimensions"):
+        Pipeline(tiny(algo, pair_obs_dims=4), tmp_path / "bad")
+    assert not (tmp_path / "bad").exists()

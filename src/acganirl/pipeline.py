@@ -83,7 +83,7 @@ class Pipeline:
         env = make_env(config.env_id)  # an unknown env fails here, before anything is written
         self.demos, _, split = demo_split(config, data_dir)
         self.low, self.high = env.action_space.low, env.action_space.high
-        self.scaler = PairScaler.from_data(self.demos.obs, self.low, self.high)
+        self.scaler = PairScaler.from_data(self.demos.obs, self.low, self.high, config.pair_obs_dims)
         self.expert_return = config.expert_return if config.expert_return is not None else float(
             split["split_mean_return"] if config.expert_level == "set" else np.mean(split["train_returns"]))
         if overwrite and not _resume and Path(run_dir).is_dir():
@@ -155,7 +155,7 @@ class Pipeline:
             virtual = {"obs": demos.obs, "actions": demos.actions}
             extra = {"returns": demos.returns.tolist(), "lengths": demos.lengths.tolist()}
         else:
-            gan = NoiseGAN(c.gan, self.scaler, self.demos.obs.shape[1], self.demos.actions.shape[1])
+            gan = NoiseGAN(c.gan, self.scaler, self.scaler.obs_width, self.demos.actions.shape[1])
             rng = np.random.default_rng([c.seed, 4])
             state, history = gan.train(gan.init(jax.random.key(c.seed)), _pairs(self.demos), rng)
             virtual = gan.sample(state, c.virtual_steps, c.seed)
@@ -239,7 +239,8 @@ class Pipeline:
         """Behaviour cloning on D_exp, evaluated once (no interactions)."""
         c = self.config
         t0 = time.perf_counter()
-        policy, history = train_bc(c.bc, _pairs(self.demos), self.scaler, self.low, self.high, c.seed)
+        policy, history = train_bc(c.bc, _pairs(self.demos), self.scaler.replace(obs_dims=None), self.low, self.high,
+                                   c.seed)  # a policy: every observation dimension
         ev = evaluate(policy, make_env(c.env_id), c.policy.eval_episodes, c.seed + EVAL_SEED_OFFSET)
         self.phase_wall[BC_PHASE] = time.perf_counter() - t0
         self.bc_result = CloneResult.from_evaluation(ev.mean, ev.std, history[-1]["bc_loss"],

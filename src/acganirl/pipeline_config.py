@@ -86,6 +86,10 @@ class PipelineConfig:
     before its first environment step: the copied critic was fitted to the generator's reward, whose scale
     differs (Walker2d-v5: Q about 16 under D's reward, about 300 under r_phi's), and the actor otherwise
     follows it while it is refitted. No interactions; the actor is unchanged."""
+    pair_obs_dims: int | None = None
+    """D, r_phi and the noise GAN read only the first N dimensions of each observation (the policies read all of
+    them); None: all. On Ant-v5 the first 27 are the body's positions and velocities, the other 78 its contact
+    forces, 54 of which one demonstration episode never varies (BENCHMARKS.md)."""
     bc: BCConfig = field(default_factory=BCConfig)
     """bc: the regression."""
 
