@@ -367,11 +367,11 @@ def test_the_generator_key_leaves_out_the_irl_phase_and_only_that():
     c = spec.config
     key = generator_key(c)
     irl_phase_only = c.replace(total_steps=3_000, stop_at_expert=True, warm_start=True, critic_warmup_steps=10,
-                               policy=c.policy.replace(noise_scale=0.3, train_every=7),
+                               probe_share=0.3, policy=c.policy.replace(noise_scale=0.3, train_every=7),
                                maxent=dataclasses.replace(c.maxent, lr=1e-3, grad_penalty=1.0))
     assert generator_key(irl_phase_only) == key and config_key(irl_phase_only) != spec.key
     for changed in (c.replace(seed=5), c.replace(generator_steps=900), c.replace(virtual_steps=100),
-                    c.replace(n_demos=3), c.replace(generator=c.generator.replace(noise_scale=0.3)),
+                    c.replace(n_demos=3), c.replace(generator=c.generator.replace(noise_scale=0.3)), c.replace(pair_obs_dims=2),
                     c.replace(generator_reward=dataclasses.replace(c.generator_reward, steps_per_update=3))):
         assert generator_key(changed) != key
     assert generator_key(c.replace(algo="gan-irl")) is None and generator_key(c.replace(algo="irl")) is None

@@ -433,3 +433,55 @@ def test_with_pair_obs_dims_d_and_r_phi_read_only_those_dimensions(algo, tmp_pat
     with pytest.raises(UserError, match="pair_obs_dims=4: the observations have 3 dimensions"):
         Pipeline(tiny(algo, pair_obs_dims=4), tmp_path / "bad")
     assert not (tmp_path / "bad").exists()
+
+
+def test_a_probe_takes_its_share_of_the_irl_phase_and_of_r_phis_samples_and_resumes_bit_for_bit(tmp_path, monkeypatch):
+    from acganirl.rl.learner import Learner
+
+    config = tiny("ac-gan-irl", total_steps=2_400, probe_share=0.4, policy=TINY.replace(noise_scale=0.2, checkpoint_every=300))
+    drawn = []
+    original_recent = MaxEntReward._recent
+
+    def recent(self, buffer, shape):
+        drawn.append((id(buffer), shape))
+        return original_recent(self, buffer, shape)
+
+    monkeypatch.setattr(MaxEntReward, "_recent", recent)
+    pipeline = Pipeline(config, tmp_path / "reference")
+    reference = pipeline.run()
+    probe = pipeline.policy_learner.reward_learner.probe
+    assert reference["interactions"]["total"] == 2_400 and reference["interactions"]["irl"] == 1_500
+    assert (pipeline.policy_learner.t, probe.t) == (900, 600)  # the phase's 1,500 split 60/40
+    assert probe.config.seed != pipeline.policy_learner.config.seed
+    own, probes = id(pipeline.policy_learner.buffer), id(probe.buffer)
+    assert {(b, s[1]) for b, s in drawn} == {(own, 154), (probes, 102)}  # 40% of each batch of 256 from the probe
+    assert sum(b == probes for b, _ in drawn) == 3  # one draw per update call of pi_k
+    assert len(read_csv(tmp_path / "reference" / "irl_probe" / "episodes.csv")) > 0
+    actor = lambda learner: jax.tree.leaves(learner.state.actor_params)[0]  # noqa: E731
+    assert not np.allclose(actor(probe), actor(pipeline.policy_learner))
+    with pytest.raises(UserError, match="probe_share is a share of the IRL phase"):
+        Pipeline(tiny("ac-gan-irl", probe_share=1.0), tmp_path / "bad")
+    with pytest.raises(UserError, match="probe_share needs an IRL phase"):
+        Pipeline(tiny("bc", probe_share=0.2), tmp_path / "bad")
+
+    class Crash(Exception):
+        pass
+
+    original_evaluate = Learner.evaluate_and_log
+
+    def evaluate_then_crash(self):
+        row = original_evaluate(self)
+        if self.run_dir.path.name == "irl" and self.run_dir.has_checkpoint():
+            raise Crash
+        return row
+
+    monkeypatch.setattr(Learner, "evaluate_and_log", evaluate_then_crash)
+    with pytest.raises(Crash):
+        run_pipeline(config, tmp_path / "run")
+    monkeypatch.setattr(Learner, "evaluate_and_log", original_evaluate)
+    resumed = resume_pipeline(tmp_path / "run")
+    assert resumed["interactions"] == reference["interactions"]
+    assert without_wall_times(tmp_path / "run" / "irl" / "metrics.csv") == without_wall_times(
+        tmp_path / "reference" / "irl" / "metrics.csv")
+    assert read_csv(tmp_path / "run" / "irl_probe" / "episodes.csv") == read_csv(
+        tmp_path / "reference" / "irl_probe" / "episodes.csv")

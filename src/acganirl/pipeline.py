@@ -51,6 +51,7 @@ from acganirl.config import TrainConfig, to_dict
 from acganirl.demos import atomic_write_bytes, from_episodes
 from acganirl.envs import EVAL_SEED_OFFSET, InteractionCounter, evaluate, make_env
 from acganirl.errors import UserError
+from acganirl.irl.probe import ProbedReward, ReadOnlyReward
 from acganirl.irl.reward import MaxEntReward
 from acganirl.pairs import PairScaler
 from acganirl.pipeline_config import (HELDOUT_SHARE, PipelineConfig, check_pipeline_config, demo_split,  # noqa: F401
@@ -59,13 +60,15 @@ from acganirl.rl.buffer import ReplayBuffer
 from acganirl.rl.learner import Learner
 from acganirl.rollout import episode_seeds
 from acganirl.run_files import (EXTENSIONS, GENERATOR_DIR, IRL_DIR, IRL_START, LEARNING_CURVE, METRICS,  # noqa: F401
-                                 POLICY, PROFILE, REWARD, SPLIT, SUMMARY, VIRTUAL_DEMOS, VIRTUAL_META)
+                                 POLICY, PROBE_DIR, PROFILE, REWARD, SPLIT, SUMMARY, VIRTUAL_DEMOS, VIRTUAL_META)
 from acganirl.rundir import RunDir, write_json
 from acganirl.shipped_data import DEFAULT_DATA_DIR, save_expert
 from acganirl.summary import CloneResult, PolicyResult, RunSummary
 
 VIRTUAL_SEED_OFFSET = 3_000_000
 """Start seeds of D_vir's episodes: apart from demonstration (2e6) and evaluation (1e6) seeds."""
+PROBE_SEED_OFFSET = 4_000_000
+"""The probe of a run with seed s has seed s + PROBE_SEED_OFFSET."""
 
 
 def _pairs(demos) -> dict[str, np.ndarray]:
@@ -187,17 +190,32 @@ class Pipeline:
             write_json(start_file, {"interactions": start})
         self.irl_start = json.loads(start_file.read_text())["interactions"]
         fresh = not (self.run_dir.path / IRL_DIR / RunDir.CHECKPOINT).exists()
-        policy_config = self._rl_config(c.policy, remaining)
+        probe_budget = round(c.probe_share * remaining)
+        policy_config = self._rl_config(c.policy, remaining - probe_budget)
         if c.warm_start_replay and self.generator is not None:
             policy_config = policy_config.replace(learning_starts=0)  # it acts with the copied policy at once
-        self.policy_learner = self._learner(IRL_DIR, policy_config, self.reward, stop)
-        self.policy_learner.extend(remaining)  # a resumed run whose budget was raised (Pipeline.resume)
+        reward_learner = self.reward
+        if probe_budget:
+            reward_learner = ProbedReward(self.reward, self._probe(probe_budget, fresh), remaining - probe_budget)
+        self.policy_learner = self._learner(IRL_DIR, policy_config, reward_learner, stop)
+        if probe_budget:
+            reward_learner.policy = self.policy_learner
+        self.policy_learner.extend(remaining - probe_budget)  # a resumed run whose budget was raised (Pipeline.resume)
         if fresh and c.warm_start and self.generator is not None:
             self._warm_start(self.policy_learner)
         result = self.policy_learner.run()
         self.phase_interactions[IRL_PHASE] = self.counter.count - self.irl_start
         self.phase_wall[IRL_PHASE] = result.wall_time_s
         self.phase_profile[IRL_PHASE] = self.policy_learner.profile.report(result.wall_time_s)
+
+    def _probe(self, budget: int, fresh: bool) -> Learner:
+        """The probe of ``probe_share`` (:mod:`acganirl.irl.probe`): pi_k's settings from scratch, with its own
+        seed, evaluated every fifth of pi_k's evaluation interval, and checkpointed only inside pi_k's checkpoint."""
+        c = self.config
+        config = self._rl_config(c.policy, budget).replace(seed=c.seed + PROBE_SEED_OFFSET, eval_every=5 * c.policy.eval_every,
+                                                            checkpoint_every=budget + 1, progress=False)
+        return Learner(config, run_dir=str(self.run_dir.path / PROBE_DIR), reward_learner=ReadOnlyReward(self.reward),
+                       counter=self.counter, overwrite=fresh, _resume=not fresh)
 
     def _warm_start(self, learner: Learner) -> None:
         """pi_k starts as the generator's actor-critic, and r_phi first trains against the generator's replay.

@@ -86,6 +86,11 @@ class PipelineConfig:
     before its first environment step: the copied critic was fitted to the generator's reward, whose scale
     differs (Walker2d-v5: Q about 16 under D's reward, about 300 under r_phi's), and the actor otherwise
     follows it while it is refitted. No interactions; the actor is unchanged."""
+    probe_share: float = 0.0
+    """Share of the IRL phase's interactions given to a probe: a second policy with pi_k's settings, started
+    fresh (not warm-started) on the current r_phi, whose replay supplies the same share of r_phi's sampled
+    pairs (:mod:`acganirl.irl.probe`), so that r_phi also learns against what a policy trained from scratch finds.
+    pi_k gets the rest of the phase. 0: no probe."""
     pair_obs_dims: int | None = None
     """D, r_phi and the noise GAN read only the first N dimensions of each observation (the policies read all of
     them); None: all. On Ant-v5 the first 27 are the body's positions and velocities, the other 78 its contact
@@ -121,6 +126,10 @@ def check_pipeline_config(config: PipelineConfig) -> None:
         raise UserError(f"maxent.input_noise is a std: it must be non-negative, got {config.maxent.input_noise}")
     if not (isinstance(config.maxent.ensemble, int) and config.maxent.ensemble >= 1):
         raise UserError(f"maxent.ensemble is a number of r_phi networks: at least 1, got {config.maxent.ensemble}")
+    if not 0.0 <= config.probe_share < 1.0:  # NaN too
+        raise UserError(f"probe_share is a share of the IRL phase: in [0, 1), got {config.probe_share}")
+    if config.probe_share and not algo.has_irl_phase:
+        raise UserError(f"probe_share needs an IRL phase, which {config.algo} has not")
     if algo.has_irl_phase and config.policy.noise != "gaussian":
         raise UserError("the MaxEnt phase needs action densities: policy.noise must be 'gaussian'")
 

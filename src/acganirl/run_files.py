@@ -21,6 +21,7 @@ A pipeline run's folder (:mod:`acganirl.pipeline`) adds::
     extensions.json     every raise of the run's budget
     generator_from.json the run whose generator phase and D_vir this run started from (bench)
     generator/, irl/    the learner phases' own folders (named after the phases)
+    irl_probe/          the probe's learner folder (``probe_share``; its state is in irl/'s checkpoint)
 
 and ``acganirl bench`` adds ``bench.json`` (every attempt) and ``error.json`` (the last
 attempt's error, while it failed).
@@ -56,6 +57,7 @@ GENERATOR_FROM = "generator_from.json"
 """A run that started from another run's generator phase (:mod:`acganirl.bench.generator_reuse`): that run."""
 GENERATOR_DIR = GENERATOR
 IRL_DIR = IRL_PHASE
+PROBE_DIR = "irl_probe"
 
 # --- an expert run's folder (acganirl expert) adds --------------------------------------------
 EXPERT_LEVELS = "expert_levels.json"

@@ -29,7 +29,7 @@ from acganirl.run_files import (CHECKPOINT, CONFIG, GENERATOR_DIR, GENERATOR_FRO
                                  VIRTUAL_META)
 
 IRL_PHASE_FIELDS = ("total_steps", "stop_at_expert", "policy", "maxent", "warm_start", "warm_start_replay",
-                    "critic_warmup_steps", "gan", "bc")
+                    "critic_warmup_steps", "probe_share", "gan", "bc")
 """PipelineConfig fields that neither the AC generator's phase nor D_vir reads. A field added to the config
 later is outside this list, so it is in the generator key until it is listed here: never a wrong reuse."""
 

@@ -212,12 +212,17 @@ class MaxEntReward:
             raise ValueError("the discriminator objective needs the behaviour policy's log-density: pass log_prob")
         return log_prob(batch["raw_obs"], batch["raw_actions"])
 
-    def update(self, buffer: ReplayBuffer, log_prob: LogProbFn | None = None) -> dict[str, float]:
+    def update(self, buffer: ReplayBuffer, log_prob: LogProbFn | None = None, extra: ReplayBuffer | None = None,
+               extra_share: float = 0.0) -> dict[str, float]:
         """``steps_per_update`` steps on expert batches against the recent ``buffer``; ``log_prob`` is the
-        behaviour policy's density, read by the ``discriminator`` objective only."""
-        n = self.config.steps_per_update
-        window = self.config.sample_window or buffer.size
-        replay = buffer.gather(buffer.sample_recent_indices(self.rng, (n, self.config.batch_size), window))
+        behaviour policy's density, read by the ``discriminator`` objective only. With ``extra`` (a probe's
+        replay, :mod:`acganirl.irl.probe`), ``extra_share`` of each sampled batch is drawn from it instead."""
+        n, size = self.config.steps_per_update, self.config.batch_size
+        n_extra = round(size * extra_share) if extra is not None else 0
+        replay = self._recent(buffer, (n, size - n_extra))
+        if n_extra:
+            more = self._recent(extra, (n, n_extra))
+            replay = {k: np.concatenate([replay[k], more[k]], axis=1) for k in ("obs", "actions", "log_probs")}
         samples = {**self.scaler.pairs(replay), "log_probs": replay["log_probs"]}
         expert = self.expert_batch(n)
         expert["log_probs"] = (self.expert_log_probs(log_prob, expert) if self.config.objective == "discriminator"
@@ -227,6 +232,10 @@ class MaxEntReward:
         if self.average_params is not None:
             self.average_params = self._polyak(self.state.params, self.average_params)
         return {k: float(v) for k, v in jax.device_get(metrics).items()}
+
+    def _recent(self, buffer: ReplayBuffer, shape) -> dict[str, np.ndarray]:
+        window = self.config.sample_window or buffer.size
+        return buffer.gather(buffer.sample_recent_indices(self.rng, shape, window))
 
     def state_dict(self) -> dict:
         state = trainer_state_dict(self.state, self.rng)
