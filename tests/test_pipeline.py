@@ -485,3 +485,7 @@ def test_a_probe_takes_its_share_of_the_irl_phase_and_of_r_phis_samples_and_resu
         tmp_path / "reference" / "irl" / "metrics.csv")
     assert read_csv(tmp_path / "run" / "irl_probe" / "episodes.csv") == read_csv(
         tmp_path / "reference" / "irl_probe" / "episodes.csv")
+    extended = Pipeline.resume(tmp_path / "run", total_steps=3_000)  # a raised budget is split by the same share
+    assert extended.train().total_interactions == 3_000
+    probe = extended.policy_learner.reward_learner.probe
+    assert (extended.policy_learner.t, probe.t) == (1_260, 840) and probe.buffer.capacity >= 840

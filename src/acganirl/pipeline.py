@@ -108,7 +108,8 @@ class Pipeline:
     def resume(cls, run_dir: str | Path, data_dir: Path = DEFAULT_DATA_DIR, total_steps: int | None = None) -> "Pipeline":
         """Continue the run in ``run_dir``; with ``total_steps`` above its budget, extend the budget
         (:func:`~acganirl.pipeline_config.extend_budget`: the extra interactions go to pi_k of the IRL
-        phase, and the extension is recorded in ``extensions.json`` and the summary)."""
+        phase, split with its probe by ``probe_share``, and the extension is recorded in ``extensions.json``
+        and the summary)."""
         run = RunDir.open_existing(run_dir)
         config = read_pipeline_config(run)
         if total_steps is not None and total_steps != config.total_steps:

@@ -43,7 +43,8 @@ class ReadOnlyReward:
 
 class ProbedReward:
     """pi_k's :class:`~acganirl.rl.learner.RewardLearner`: before each update of ``reward``, ``probe`` steps until
-    it is as far through its budget as ``policy`` (pi_k, set once it is built) is through ``policy_budget``; then
+    it is as far through its budget as ``policy`` (pi_k, set once it is built) will be through ``policy_budget`` at
+    its next update (so that the probe's budget is spent by pi_k's last one); then
     r_phi takes its steps with the probe's share of the interactions (:attr:`share`) of its sampled pairs drawn
     from the probe's replay. The probe's state is checkpointed with pi_k's (one file, written atomically), so
     both resume from the same moment."""
@@ -67,8 +68,9 @@ class ProbedReward:
         return budget / (budget + self.policy_budget)
 
     def update(self, buffer: ReplayBuffer, log_prob: LogProbFn | None = None) -> dict[str, float]:
-        probe, budget = self.probe, self.probe.config.total_steps
-        while probe.t < min(budget, round(self.policy.t * budget / self.policy_budget)):
+        probe, budget, policy = self.probe, self.probe.config.total_steps, self.policy
+        policy_next = min(policy.t + policy.config.train_every, self.policy_budget)  # where pi_k's next update is
+        while probe.t < round(policy_next * budget / self.policy_budget):  # its last update: the probe's whole budget
             probe.step()
         extra = probe.buffer if probe.buffer.size else None
         return self.reward.update(buffer, log_prob, extra=extra, extra_share=self.share)
@@ -79,3 +81,4 @@ class ProbedReward:
     def load_state_dict(self, state: dict) -> None:
         self.reward.load_state_dict(state["reward"])
         self.probe.load_state_dict(state["probe"])
+        self.probe.extend(self.probe.config.total_steps)  # a raised budget (its share of it) grows its replay
