@@ -21,6 +21,7 @@ from acganirl.irl.reward import MaxEntReward
 from acganirl.pipeline import Pipeline, PipelineConfig, demo_split, resume_pipeline, run_pipeline
 from acganirl.presets import preset_config
 from acganirl.reward_export import LearnedRewardWrapper, load_reward, overrates, retrain, run_policy_config
+from acganirl.rundir import RunDir
 from acganirl.shipped_data import DEFAULT_DATA_DIR
 
 TINY = TrainConfig(learning_starts=300, train_every=300, eval_every=600, eval_episodes=1, progress=False)
@@ -438,7 +439,7 @@ def test_with_pair_obs_dims_d_and_r_phi_read_only_those_dimensions(algo, tmp_pat
 def test_a_probe_takes_its_share_of_the_irl_phase_and_of_r_phis_samples_and_resumes_bit_for_bit(tmp_path, monkeypatch):
     from acganirl.rl.learner import Learner
 
-    config = tiny("ac-gan-irl", total_steps=2_400, probe_share=0.4, policy=TINY.replace(noise_scale=0.2, checkpoint_every=300))
+    config = tiny("ac-gan-irl", total_steps=2_400, probe_share=0.3, policy=TINY.replace(noise_scale=0.2, checkpoint_every=300))
     drawn = []
     original_recent = MaxEntReward._recent
 
@@ -451,10 +452,10 @@ def test_a_probe_takes_its_share_of_the_irl_phase_and_of_r_phis_samples_and_resu
     reference = pipeline.run()
     probe = pipeline.policy_learner.reward_learner.probe
     assert reference["interactions"]["total"] == 2_400 and reference["interactions"]["irl"] == 1_500
-    assert (pipeline.policy_learner.t, probe.t) == (900, 600)  # the phase's 1,500 split 60/40
+    assert (pipeline.policy_learner.t, probe.t) == (1_050, 450)  # the phase's 1,500 split 70/30
     assert probe.config.seed != pipeline.policy_learner.config.seed
     own, probes = id(pipeline.policy_learner.buffer), id(probe.buffer)
-    assert {(b, s[1]) for b, s in drawn} == {(own, 154), (probes, 102)}  # 40% of each batch of 256 from the probe
+    assert {(b, s[1]) for b, s in drawn} == {(own, 179), (probes, 77)}  # 30% of each batch of 256 from the probe
     assert sum(b == probes for b, _ in drawn) == 3  # one draw per update call of pi_k
     assert len(read_csv(tmp_path / "reference" / "irl_probe" / "episodes.csv")) > 0
     actor = lambda learner: jax.tree.leaves(learner.state.actor_params)[0]  # noqa: E731
@@ -463,6 +464,11 @@ def test_a_probe_takes_its_share_of_the_irl_phase_and_of_r_phis_samples_and_resu
         Pipeline(tiny("ac-gan-irl", probe_share=1.0), tmp_path / "bad")
     with pytest.raises(UserError, match="probe_share needs an IRL phase"):
         Pipeline(tiny("bc", probe_share=0.2), tmp_path / "bad")
+    with pytest.raises(UserError, match="probe_share with maxent.objective discriminator"):
+        Pipeline(tiny("irl", probe_share=0.2, maxent=dataclasses.replace(config.maxent, objective="discriminator")),
+                 tmp_path / "bad")
+    with pytest.raises(UserError, match="fewer than its first update at 300"):
+        run_pipeline(tiny("irl", total_steps=700, probe_share=0.9), tmp_path / "bad")
 
     class Crash(Exception):
         pass
@@ -479,6 +485,8 @@ def test_a_probe_takes_its_share_of_the_irl_phase_and_of_r_phis_samples_and_resu
     with pytest.raises(Crash):
         run_pipeline(config, tmp_path / "run")
     monkeypatch.setattr(Learner, "evaluate_and_log", original_evaluate)
+    saved = RunDir.open_existing(tmp_path / "run" / "irl").load_checkpoint()["reward_learner"]["probe"]
+    assert saved["episode_length"] > 0  # saved with pi_k, in the middle of the probe's episode
     resumed = resume_pipeline(tmp_path / "run")
     assert resumed["interactions"] == reference["interactions"]
     assert without_wall_times(tmp_path / "run" / "irl" / "metrics.csv") == without_wall_times(
@@ -488,4 +496,4 @@ def test_a_probe_takes_its_share_of_the_irl_phase_and_of_r_phis_samples_and_resu
     extended = Pipeline.resume(tmp_path / "run", total_steps=3_000)  # a raised budget is split by the same share
     assert extended.train().total_interactions == 3_000
     probe = extended.policy_learner.reward_learner.probe
-    assert (extended.policy_learner.t, probe.t) == (1_260, 840) and probe.buffer.capacity >= 840
+    assert (extended.policy_learner.t, probe.t) == (1_470, 630) and probe.buffer.capacity >= 630

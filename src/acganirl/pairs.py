@@ -4,7 +4,8 @@ Observations are standardised with **fixed** statistics of the training
 demonstrations, not running ones: a reward that changes its input scaling as the
 policy explores would change the task under the policy's feet. Actions are
 mapped from the box [low, high] onto [-1, 1]. A :class:`PairScaler` is a pytree,
-so the same object scales host arrays and traced ones inside ``jit``.
+so the same object scales host arrays and traced ones inside ``jit`` (``raw_obs``, back to env
+units, is host-only).
 
 With ``obs_dims`` N, the networks read only the first N dimensions of an observation
 (``PipelineConfig.pair_obs_dims``): the policy still sees all of them.

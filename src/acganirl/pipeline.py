@@ -196,6 +196,10 @@ class Pipeline:
         if c.warm_start_replay and self.generator is not None:
             policy_config = policy_config.replace(learning_starts=0)  # it acts with the copied policy at once
         reward_learner = self.reward
+        first_update = max(-(-policy_config.learning_starts // policy_config.train_every), 1) * policy_config.train_every
+        if probe_budget and remaining - probe_budget < first_update:
+            raise UserError(f"probe_share={c.probe_share} leaves pi_k {remaining - probe_budget} interactions, fewer than "
+                            f"its first update at {first_update}: the probe steps only at pi_k's updates")
         if probe_budget:
             reward_learner = ProbedReward(self.reward, self._probe(probe_budget, fresh), remaining - probe_budget)
         self.policy_learner = self._learner(IRL_DIR, policy_config, reward_learner, stop)
@@ -211,7 +215,8 @@ class Pipeline:
 
     def _probe(self, budget: int, fresh: bool) -> Learner:
         """The probe of ``probe_share`` (:mod:`acganirl.irl.probe`): pi_k's settings from scratch, with its own
-        seed, evaluated every fifth of pi_k's evaluation interval, and checkpointed only inside pi_k's checkpoint."""
+        seed, evaluated every 5 of pi_k's evaluation intervals (of its own steps), checkpointed only inside pi_k's
+        checkpoint."""
         c = self.config
         config = self._rl_config(c.policy, budget).replace(seed=c.seed + PROBE_SEED_OFFSET, eval_every=5 * c.policy.eval_every,
                                                             checkpoint_every=budget + 1, progress=False)

@@ -92,8 +92,8 @@ class PipelineConfig:
     pairs (:mod:`acganirl.irl.probe`), so that r_phi also learns against what a policy trained from scratch finds.
     pi_k gets the rest of the phase. 0: no probe."""
     pair_obs_dims: int | None = None
-    """D, r_phi and the noise GAN read only the first N dimensions of each observation (the policies read all of
-    them); None: all. On Ant-v5 the first 27 are the body's positions and velocities, the other 78 its contact
+    """D, r_phi and the noise GAN read only the first N dimensions of each observation (the policies and BC read
+    all of them); None: all. On Ant-v5 the first 27 are the body's positions and velocities, the other 78 its contact
     forces, 54 of which one demonstration episode never varies (BENCHMARKS.md)."""
     bc: BCConfig = field(default_factory=BCConfig)
     """bc: the regression."""
@@ -128,6 +128,11 @@ def check_pipeline_config(config: PipelineConfig) -> None:
         raise UserError(f"maxent.ensemble is a number of r_phi networks: at least 1, got {config.maxent.ensemble}")
     if not 0.0 <= config.probe_share < 1.0:  # NaN too
         raise UserError(f"probe_share is a share of the IRL phase: in [0, 1), got {config.probe_share}")
+    if config.probe_share and config.maxent.objective == "discriminator":
+        raise UserError("probe_share with maxent.objective discriminator: its log q of the demonstrations would be "
+                        "pi_k's alone, not the mixture of pi_k and the probe that sampled")
+    if config.pair_obs_dims is not None and not (type(config.pair_obs_dims) is int and config.pair_obs_dims >= 1):
+        raise UserError(f"pair_obs_dims is a number of observation dimensions: at least 1, got {config.pair_obs_dims!r}")
     if config.probe_share and not algo.has_irl_phase:
         raise UserError(f"probe_share needs an IRL phase, which {config.algo} has not")
     if algo.has_irl_phase and config.policy.noise != "gaussian":

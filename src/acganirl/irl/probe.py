@@ -7,10 +7,15 @@ its line, and there r_phi can pay more than the demonstrations (BENCHMARKS.md, t
 that policy, run beside pi_k: pi_k's settings, its own initialisation and replay, acting on the current
 r_phi from its own random-action start. Before each of r_phi's updates it takes its share of the IRL phase's
 interactions (counted like pi_k's), and that share of r_phi's sampled pairs comes from its replay, each
-with the density of the probe's policy that took it.
+with the density of the probe's policy that took it. Its wall time is the IRL phase profile's ``probe``.
+
+The probe is saved with pi_k, at pi_k's episode ends, which are mid-episode for the probe: on resume it
+retakes its episode's actions up to that step (:meth:`~acganirl.rl.learner.Learner.load_state_dict`).
 """
 
 from __future__ import annotations
+
+import time
 
 from acganirl.irl.reward import MaxEntReward
 from acganirl.rl.buffer import ReplayBuffer
@@ -70,8 +75,12 @@ class ProbedReward:
     def update(self, buffer: ReplayBuffer, log_prob: LogProbFn | None = None) -> dict[str, float]:
         probe, budget, policy = self.probe, self.probe.config.total_steps, self.policy
         policy_next = min(policy.t + policy.config.train_every, self.policy_budget)  # where pi_k's next update is
+        start = time.perf_counter()
         while probe.t < round(policy_next * budget / self.policy_budget):  # its last update: the probe's whole budget
             probe.step()
+        probe_seconds = time.perf_counter() - start
+        policy.profile.seconds["probe"] = policy.profile.seconds.get("probe", 0.0) + probe_seconds
+        policy.profile.seconds["reward_update"] -= probe_seconds  # pi_k times this whole call as its reward update
         extra = probe.buffer if probe.buffer.size else None
         return self.reward.update(buffer, log_prob, extra=extra, extra_share=self.share)
 

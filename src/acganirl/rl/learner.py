@@ -220,7 +220,8 @@ class Learner:
         The replay buffer grows with it (to a capacity of at least ``min(buffer_size, total_steps)``).
         Nothing else in the loop reads the budget, so the extended run trains as a run given
         ``total_steps`` from the start does, with two exceptions: when the old budget ended
-        mid-episode the continuation starts a new episode (as every resume does), and when it
+        mid-episode in a checkpoint written before episode positions were saved, the continuation
+        starts a new episode (a newer one retakes the episode's steps and goes on), and when it
         was not a multiple of ``eval_every`` its final evaluation stays in the record (and
         counts for metric 1).
         """
@@ -480,6 +481,8 @@ class Learner:
             "t": self.t,
             "interactions": self.counter.count,
             "episode": self.episode,
+            "episode_return": self.episode_return,
+            "episode_length": self.episode_length,
             "recent_returns": list(self.recent_returns),
             "last_losses": dict(self.last_losses),
             "evaluations": list(self.evaluations),
@@ -493,7 +496,8 @@ class Learner:
         }
 
     def save_checkpoint(self, elapsed: float | None = None) -> None:
-        """Written only at an episode boundary (or at the end), so the next obs is a fresh reset."""
+        """Written at an episode boundary (or at the end), so the next obs is a fresh reset. A learner saved
+        inside another's checkpoint (a probe) is saved mid-episode: its resume retakes the episode's steps."""
         if elapsed is None:  # mid-run: the wall time of this session so far
             elapsed = self.wall_time_s() - self.wall_time_before
         start = time.perf_counter()
@@ -540,6 +544,23 @@ class Learner:
         self._host_actor = self._online_actor = None
         self.finished = state.get("finished", False)
         self.obs = self._reset_episode(update_stats=False)  # its stats were counted before the checkpoint
+        if state.get("episode_length"):  # saved mid-episode (a probe, saved with pi_k): back to that step
+            self._replay_episode(state["episode_length"], state["episode_return"])
+            self.noise.load_state_dict(state["noise"])
+
+    def _replay_episode(self, length: int, episode_return: float) -> None:
+        """Retake the current episode's first ``length`` actions (the replay's latest) from its reset, past the
+        interaction counter (they were counted before the checkpoint): the env is where the checkpoint left it.
+        On an env that does not repeat them exactly, the resumed run starts a new episode instead."""
+        latest = self.buffer.latest(length)
+        env = self.env.env  # inside the counting wrapper
+        obs = self.obs
+        for action in latest["actions"]:
+            obs, *_ = env.step(action)
+        if len(latest["actions"]) == length and np.allclose(obs, latest["next_obs"][-1]):
+            self.obs, self.episode_return, self.episode_length = obs, episode_return, length
+        else:
+            self.obs = self._reset_episode(update_stats=False)
 
 
 def _spec_id(env: gym.Env) -> str:

@@ -10,6 +10,7 @@ Components (seconds, summed over the run, resumed sessions included):
 ``reward_update`` the reward learner's update (D of the adversarial phase, r_phi of MaxEnt IRL)
 ``evaluation``    deterministic evaluations on the separate, uncounted env
 ``checkpoint``    writing checkpoints
+``probe``         the IRL phase's probe, inside r_phi's update calls (:mod:`acganirl.irl.probe`)
 ``other``         the rest of the loop: logging, progress bar, episode bookkeeping
 ================  ===================================================================
 

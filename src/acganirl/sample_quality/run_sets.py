@@ -68,6 +68,9 @@ def load_run_sets(run_dir: str | Path, data_dir: Path = DEFAULT_DATA_DIR) -> Run
     if source is None:
         raise UserError(f"{run_dir} ran {config.algo}, which makes no virtual samples: "
                         f"only {' and '.join(VIRTUAL_ALGOS)} runs do")
+    if source == "noise-gan" and config.pair_obs_dims is not None:
+        raise UserError(f"{run_dir}: its GAN made only the first pair_obs_dims={config.pair_obs_dims} observation "
+                        "dimensions of D_vir (the rest are the demonstrations' mean): its samples cannot be compared whole")
     training, heldout, split = demo_split(config, data_dir)
     check_recorded_split(run_dir, config, split)
     if heldout.n_episodes == 0:
