@@ -26,8 +26,14 @@ TRACEBACK_CHARS = 6_000
 """The end of a failed attempt's traceback that its record keeps."""
 
 
+RETRAIN_TASK = "retrain"
+"""A payload with this key is a retrain (:mod:`.retrain_stage`), not a pipeline config."""
+
+
 def run_attempt(config: dict, run_dir: str, runner: str) -> dict:
-    """Run or resume the pipeline run of ``config`` in ``run_dir``; never raises (the record says what failed)."""
+    """Run or resume the pipeline run of ``config`` in ``run_dir`` (for a payload with :data:`RETRAIN_TASK`,
+    the retrain whose folder ``run_dir`` is, inside its run's folder); never raises (the record says what
+    failed)."""
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     path = Path(run_dir)
@@ -37,7 +43,12 @@ def run_attempt(config: dict, run_dir: str, runner: str) -> dict:
         from acganirl.pipeline import Pipeline
         from acganirl.pipeline_config import PipelineConfig
 
-        if (path / CONFIG).is_file():
+        if RETRAIN_TASK in config:  # a suite's retrain stage (:mod:`.retrain_stage`)
+            from acganirl.bench.retrain_stage import checkpoint_interactions as retrain_interactions, run_retrain
+
+            record["resumed_from"] = retrain_interactions(path) or None
+            run_retrain(config[RETRAIN_TASK], path)
+        elif (path / CONFIG).is_file():
             record["resumed_from"] = checkpoint_interactions(path)
             Pipeline.resume(path).train()
         else:

@@ -14,6 +14,8 @@
                          (:mod:`acganirl.bench.sample_quality_section`)
       normalised.csv, normalised_aggregate.csv   a suite with ``normalised`` (few-demo): normalised scores
                          and their IQMs over tasks (:mod:`acganirl.bench.normalised_section`)
+      retrains.csv       a suite with ``retrain``: each run's reward retrained from scratch
+                         (:mod:`acganirl.bench.retrain_section`)
       runs/              a link to each run's directory in the store
 
 Which sections a suite gets follows from its settings: the learning-rate section (Table 5,
@@ -38,6 +40,8 @@ from acganirl.bench.figures import plot_losses, plot_returns
 from acganirl.bench.records import (ID_FIELDS, RUN_FIELDS, Outcome, evaluation_rows, loss_rows, phase_of, run_rows,
                                     write_csv)
 from acganirl.bench.normalised_section import normalised_section
+from acganirl.bench.retrain_section import retrain_section
+from acganirl.bench.retrain_stage import RetrainJob
 from acganirl.bench.sample_quality_section import sample_quality_section
 from acganirl.bench.suites import Suite, suite_to_dict
 from acganirl.tables import markdown_table
@@ -57,8 +61,10 @@ first evaluation to its final return (the mean of the evaluations in the last {l
 std of a loss over the update calls in the last {last:.0%} of the phase (at least its last {calls})."""
 
 
-def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[str] = ()) -> Path:
-    """Write the results directory ``out`` (module docstring); the path of its ``report.md``."""
+def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[str] = (),
+                 retrains: list[RetrainJob] = ()) -> Path:
+    """Write the results directory ``out`` (module docstring); the path of its ``report.md``. ``retrains``: the
+    suite's retrain jobs (:mod:`.retrain_stage`), for a suite with a retrain stage."""
     out.mkdir(parents=True, exist_ok=True)
     link_runs(outcomes, out / "runs")
     (out / "suite.json").write_text(json.dumps(suite_to_dict(suite), indent=2) + "\n")
@@ -77,6 +83,7 @@ def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[s
         parts.append(learning_rate_section(suite, outcomes, lr, out))
     if suite.normalised:
         parts.append(normalised_section(suite, outcomes, out))
+    parts.append(retrain_section(suite, list(retrains), outcomes, out))
     samples = sample_quality_section(suite, outcomes, out)
     parts.append(samples.text)
     parts.append(failures_section(outcomes))

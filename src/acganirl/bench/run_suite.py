@@ -5,7 +5,9 @@ checkpoints (unfinished), or tried again (its last attempt failed); specs of the
 that resolve to the same config share one run. A new AC-GAN-IRL run whose generator
 settings match a finished run's starts from a copy of that run's generator phase and D_vir
 (:mod:`.generator_reuse`); new runs that share generator settings with an earlier new run of
-the same invocation wait for it, so that the phase is made once.
+the same invocation wait for it, so that the phase is made once. A suite with a ``retrain`` field
+then retrains each finished run's learned reward from scratch (:mod:`.retrain_stage`), reusing,
+resuming or extending the retrains already in the runs' folders.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from acganirl.bench.jobs import Job, read_record
 from acganirl.bench.keys import Store, key_of_run_dir
 from acganirl.bench.records import load_outcomes
 from acganirl.bench.report import write_report
+from acganirl.bench.retrain_stage import retrain_jobs, retrained
 from acganirl.bench.runner import RUNNERS, execute
 from acganirl.bench.runspec import RunSpec, expand
 from acganirl.bench.status import STATUSES
@@ -95,9 +98,14 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
     log(f"suite {suite.name}: {len(specs)} runs of {len(jobs)} distinct configs in store {store}: "
         f"{counts['finished']} finished (reused), {counts['resumable']} to resume, "
         f"{counts['failed']} failed before (tried again), {counts['new']} new")
+    retrains = retrain_jobs(jobs, suite.retrain) if suite.retrain else []
+    if suite.retrain:
+        waiting = sum(j.status != "finished" and retrained(j, suite.retrain) for j in jobs)
+        log(f"retrain stage: {_count(len(retrains), 'retrain')} of finished runs ("
+            f"{sum(r.status == 'finished' for r in retrains)} finished), {waiting} more after their runs")
     if dry_run:
         rows = [[j.label, j.status, len(j.specs), j.key[:8], j.path, getattr(phase_source(j, phases), "name", "-")]
-                for j in jobs]
+                for j in [*jobs, *retrains]]
         log(markdown_table(rows, ["run", "status", "specs", "key", "run directory", "generator phase from"]))
         return None
     todo = [] if report_only else [j for j in jobs if j.status != "finished"]
@@ -108,9 +116,19 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
     if second:  # their phases are made now: look again
         reuse_generator_phases(second, generator_phases(Store(store).by_key.values()), log)
         execute(second, runner, workers, retries, address, log)
+    retrain_todo = []
+    if suite.retrain:  # after every run: the runs finished by now have their retrains
+        retrains = retrain_jobs(jobs, suite.retrain)
+        retrain_todo = [] if report_only else [r for r in retrains if r.status != "finished"]
+        execute(retrain_todo, runner, workers, retries, address, log)
     notes = []
-    if todo:
-        notes.append(f"This invocation ran {len(todo)} of them ({runner} runner) in {time.perf_counter() - t0:.0f} s.")
-    path = write_report(suite, load_outcomes(jobs), Path(out), notes)
+    if todo or retrain_todo:
+        ran = f"{len(todo)} of them" + (f" and {_count(len(retrain_todo), 'retrain')}" if retrain_todo else "")
+        notes.append(f"This invocation ran {ran} ({runner} runner) in {time.perf_counter() - t0:.0f} s.")
+    path = write_report(suite, load_outcomes(jobs), Path(out), notes, retrains)
     log(f"report: {path}")
     return path
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"

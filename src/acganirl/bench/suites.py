@@ -25,6 +25,11 @@ Built-in suites (:data:`SUITES`): ``paper``, ``lr``, ``smoke`` and ``few-demo``.
     algos = ["ac-gan-irl"]          # optional: the setting's runs are made for these algos only
     envs = ["Pendulum-v1"]          # optional: and on these envs only
     overrides = { "generator.agent.actor_lr" = 1e-3, "generator.agent.critic_lr" = 1e-3 }
+    [retrain]                       # optional: each finished run's learned reward, retrained from scratch
+    steps = 20000
+    seed = 1
+    algos = ["irl"]                 # optional: only these algorithms' rewards (default: every IRL algorithm's)
+    envs = ["Pendulum-v1"]          # optional: and on these envs only
 
 **The paper's budgets.** The paper trains "nearly 10,000, 20,000 and 30,000 iterations"
 (InvertedPendulum, Hopper, HalfCheetah) with "the number of iterations for each round of
@@ -43,7 +48,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from acganirl.algorithms import ALGOS, GENERATOR_ALGOS
+from acganirl.algorithms import ALGOS, GENERATOR_ALGOS, IRL_ALGOS
 from acganirl.errors import UserError
 from acganirl.presets import PRESETS
 
@@ -59,6 +64,23 @@ class Setting:
 
     def applies_to(self, algo: str, env_id: str | None = None) -> bool:
         return (self.algos is None or algo in self.algos) and (env_id is None or self.envs is None or env_id in self.envs)
+
+
+@dataclass(frozen=True)
+class Retrain:
+    """``acganirl retrain`` of every finished run's learned reward, as a stage of the suite
+    (:mod:`acganirl.bench.retrain_stage`): a fresh policy with the run's pi_k settings and ``seed``, ``steps``
+    interactions on the frozen r_phi, in the run's folder ``retrain-sSEED``."""
+
+    steps: int
+    seed: int = 1
+    algos: tuple[str, ...] | None = None
+    """Only the rewards of these algorithms (None: of every algorithm with a MaxEnt IRL phase)."""
+    envs: tuple[str, ...] | None = None
+    """Only on these envs (None: every env)."""
+
+    def applies_to(self, algo: str, env_id: str) -> bool:
+        return (self.algos is None or algo in self.algos) and (self.envs is None or env_id in self.envs)
 
 
 @dataclass(frozen=True)
@@ -81,6 +103,8 @@ class Suite:
     description: str = ""
     normalised: bool = False
     """Also report normalised returns, aggregated over envs (:mod:`acganirl.bench.normalised_section`)."""
+    retrain: Retrain | None = None
+    """Retrain each finished IRL run's learned reward from scratch, and report how far that gets."""
 
 
 # --- the paper's experiments ------------------------------------------------------------------
@@ -175,7 +199,7 @@ def named_suite(name: str) -> Suite:
 
 # --- suite files -------------------------------------------------------------------------------
 SUITE_KEYS = {"name", "algos", "envs", "seeds", "per_env", "preset", "common", "settings", "metric2_at", "description",
-              "normalised"}
+              "normalised", "retrain"}
 
 
 def load_suite_file(path: str | Path) -> Suite:
@@ -229,7 +253,8 @@ def suite_from_dict(data: dict, where: str = "suite") -> Suite:
     return Suite(name=data["name"], algos=algos, envs=envs, seeds=tuple(seeds), per_env=per_env, preset=preset,
                  common=_table(data.get("common", {}), "common", where), settings=settings,
                  metric2_at=tuple(float(x) for x in metric2_at), description=str(data.get("description", "")),
-                 normalised=_flag(data.get("normalised", False), "normalised", where))
+                 normalised=_flag(data.get("normalised", False), "normalised", where),
+                 retrain=_retrain(data.get("retrain"), where))
 
 
 def suite_to_dict(suite: Suite) -> dict:
@@ -239,7 +264,13 @@ def suite_to_dict(suite: Suite) -> dict:
             "common": suite.common, "per_env": suite.per_env, "normalised": suite.normalised,
             "settings": [{"name": s.name, "overrides": s.overrides, **({"algos": list(s.algos)} if s.algos else {}),
                           **({"envs": list(s.envs)} if s.envs else {})}
-                         for s in suite.settings]}
+                         for s in suite.settings],
+            **({"retrain": _retrain_to_dict(suite.retrain)} if suite.retrain else {})}
+
+
+def _retrain_to_dict(retrain: Retrain) -> dict:
+    return {"steps": retrain.steps, "seed": retrain.seed, **({"algos": list(retrain.algos)} if retrain.algos else {}),
+            **({"envs": list(retrain.envs)} if retrain.envs else {})}
 
 
 def _names(value, key: str, where: str) -> tuple[str, ...]:
@@ -265,6 +296,29 @@ def _setting(value, index: int, where: str) -> Setting:
     return Setting(value["name"], _table(value.get("overrides", {}), f"settings[{index}].overrides", where),
                    None if algos is None else _names(algos, f"settings[{index}].algos", where),
                    None if envs is None else _names(envs, f"settings[{index}].envs", where))
+
+
+def _retrain(value, where: str) -> Retrain | None:
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise UserError(f"{where}: retrain must be a table with steps and an optional seed, algos and envs")
+    unknown = set(value) - {"steps", "seed", "algos", "envs"}
+    if unknown:
+        raise UserError(f"{where}: retrain has unknown field(s) {', '.join(sorted(unknown))} "
+                        "(it has steps, seed, algos and envs)")
+    steps, seed = value.get("steps"), value.get("seed", 1)
+    if type(steps) is not int or steps <= 0:
+        raise UserError(f"{where}: retrain.steps must be a positive integer, got {steps!r}")
+    if type(seed) is not int or seed < 0:
+        raise UserError(f"{where}: retrain.seed must be a non-negative integer, got {seed!r}")
+    algos, envs = value.get("algos"), value.get("envs")
+    algos = None if algos is None else _names(algos, "retrain.algos", where)
+    for algo in algos or ():
+        if algo not in IRL_ALGOS:
+            raise UserError(f"{where}: retrain.algos: {algo!r} learns no reward to retrain; choose from "
+                            f"{', '.join(IRL_ALGOS)}")
+    return Retrain(steps, seed, algos, None if envs is None else _names(envs, "retrain.envs", where))
 
 
 def _flag(value, key: str, where: str) -> bool:

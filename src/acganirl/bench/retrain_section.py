@@ -1,0 +1,133 @@
+"""The retrain stage's section of a suite's report: how far a fresh policy gets on each run's frozen r_phi.
+
+One line per retrain job (:mod:`acganirl.bench.retrain_stage`): its status, its final and best true-reward
+returns (final: the mean of its last :data:`~acganirl.bench.normalised_section.LAST_EVALUATIONS` evaluations,
+as the normalised section's), both normalised where the task's R_random is known, beside the final of the run's
+own pi_k on the same reward; and the retrain's reward check (``reward_check.json``): r_phi per step on its latest
+transitions against the demonstrations', and whether r_phi overrates what the retrain found.
+
+::
+
+    OUT/retrains.csv   one line per retrain: these cells and the raw returns
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from acganirl.algorithms import IRL_PHASE
+from acganirl.bench.normalised_section import LAST_EVALUATIONS, random_returns
+from acganirl.bench.records import Outcome, read_csv, write_csv
+from acganirl.bench.retrain_stage import RetrainJob
+from acganirl.bench.suites import Suite
+from acganirl.normalise import normalised_return
+from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK
+from acganirl.tables import markdown_table
+
+FIELDS = ["env", "setting", "algo", "seed", "retrain_seed", "status", "error", "budget", "interactions", "final_return",
+          "best_return", "final", "best", "run_final", "r_phi_retrain", "r_phi_demonstrations", "true_reward_retrain",
+          "true_reward_demonstrations", "overrated", "wall_time_s", "retrain_dir"]
+
+
+def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[dict]:
+    """One row per retrain job (module docstring)."""
+    runs = {o.path: o for o in outcomes}
+    randoms, _ = random_returns(sorted({j.specs[0].env_id for j in retrains}))
+    rows = []
+    for job in retrains:
+        spec, run = job.specs[0], runs.get(job.path.parent)
+        status = job.status
+        row = {"env": spec.env_id, "setting": spec.setting, "algo": spec.algo, "seed": spec.seed,
+               "retrain_seed": job.seed, "status": status, "budget": job.steps, "retrain_dir": str(job.path)}
+        if status == "failed":
+            row["error"] = json.loads((job.path / BENCH_ERROR).read_text()).get("error", "")
+        returns = [(float(r["interactions"]), float(r["eval_return_mean"])) for r in read_csv(job.path / METRICS)]
+        random = randoms.get(spec.env_id)
+        expert = run.summary.expert_return if run is not None and run.summary is not None else None
+        if returns:
+            values = np.array([v for _, v in returns])
+            row.update(interactions=int(returns[-1][0]), final_return=float(values[-LAST_EVALUATIONS:].mean()),
+                       best_return=float(values.max()))
+            if random is not None and expert is not None:
+                row.update(final=_normalised(row["final_return"], random, expert),
+                           best=_normalised(row["best_return"], random, expert))
+        if run is not None and random is not None and expert is not None:
+            own = [v for _, v in run.phase_evaluations(IRL_PHASE)][-LAST_EVALUATIONS:]
+            if own:
+                row["run_final"] = _normalised(float(np.mean(own)), random, expert)
+        row.update(_check_cells(job.path / REWARD_CHECK))
+        result = job.path / RESULT
+        if result.is_file():
+            row["wall_time_s"] = json.loads(result.read_text()).get("wall_time_s")
+        rows.append(row)
+    return rows
+
+
+def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Outcome], out: Path) -> str:
+    """The section's Markdown; writes ``OUT/retrains.csv``. Empty for a suite without a retrain stage."""
+    if suite.retrain is None:
+        return ""
+    rows = retrain_rows(retrains, outcomes)
+    write_csv(out / "retrains.csv", rows, FIELDS)
+    r = suite.retrain
+    which = ""
+    if r.algos or r.envs:
+        which = " (" + "; ".join(x for x in (r.algos and f"algorithms {', '.join(r.algos)}",
+                                            r.envs and f"envs {', '.join(r.envs)}") if x) + ")"
+    lines = ["## The learned reward, retrained from scratch", "",
+             f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with the run's pi_k settings and seed "
+             f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}`; its "
+             f"folder is the run's `retrain-s{r.seed}`). Final: the mean of its last {LAST_EVALUATIONS} true-reward "
+             f"evaluations; normalised, (R - R_random) / (R_expert - R_random), where the task's R_random is "
+             f"known; the run's pi_k: its own final on the same scale. r_phi per step: on the retrain's latest "
+             f"transitions / on the demonstrations; overrated: r_phi pays what the retrain found more than the "
+             f"demonstrations for less true reward. `retrains.csv` has every cell."]
+    if not rows:
+        lines += ["", "No run of an algorithm that learns a reward has finished yet."]
+        return "\n".join(lines)
+    table = [[x["env"], x["setting"], x["algo"], x["seed"], _status(x), _cell(x.get("final_return"), ".1f"),
+              _cell(x.get("best_return"), ".1f"), _cell(x.get("final"), ".2f"), _cell(x.get("best"), ".2f"),
+              _cell(x.get("run_final"), ".2f"), _rphi_cell(x), _cell(x.get("overrated"))] for x in rows]
+    lines += ["", markdown_table(table, ["env", "setting", "algo", "seed", "status", "final return", "best return",
+                                         "final (normalised)", "best (normalised)", "the run's pi_k, final",
+                                         "r_phi per step: retrain / demonstrations", "overrated"])]
+    return "\n".join(lines)
+
+
+def _check_cells(path: Path) -> dict:
+    if not path.is_file():
+        return {}
+    check = json.loads(path.read_text())
+    if "skipped" in check:
+        return {}
+    mine, demo = check["retrain_latest"], check["demonstrations"]
+    return {"r_phi_retrain": mine["r_phi"], "r_phi_demonstrations": demo["r_phi"],
+            "true_reward_retrain": mine["true_reward"], "true_reward_demonstrations": demo["true_reward"],
+            "overrated": check["overrated"]}
+
+
+def _normalised(value: float, random: float, expert: float) -> float:
+    return float(normalised_return(value, random, expert))
+
+
+def _status(row: dict) -> str:
+    if row["status"] == "finished":
+        return f"finished, {row['interactions']:,}"
+    if row["status"] == "failed":
+        return f"failed: {row.get('error', '')}"
+    return f"{row['status']}, at {row['interactions']:,}" if row.get("interactions") else row["status"]
+
+
+def _rphi_cell(row: dict) -> str:
+    if row.get("r_phi_retrain") is None:
+        return "-"
+    return f"{row['r_phi_retrain']:.2f} / {row['r_phi_demonstrations']:.2f}"
+
+
+def _cell(value, fmt: str = "") -> str:
+    if value is None or value == "":
+        return "-"
+    return "yes" if value is True else "no" if value is False else format(value, fmt)

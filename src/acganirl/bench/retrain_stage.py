@@ -1,0 +1,109 @@
+"""A suite's retrain stage: each finished IRL run's learned reward, retrained from scratch.
+
+A suite with a ``retrain`` field (:class:`~acganirl.bench.suites.Retrain`) asks, after its runs, what
+``acganirl retrain`` asks of one run: does a fresh policy, with the run's pi_k settings and its own seed,
+learn the task on the frozen r_phi alone? Each finished run of an algorithm with a MaxEnt IRL phase gets
+a retrain job whose folder is the run's ``retrain-sSEED``, the folder ``acganirl retrain`` writes. Jobs
+go through the suite's runner like runs: one attempt per fresh process, ``bench.json`` and
+``error.json`` in the retrain's folder, a stopped retrain resumed from its checkpoint and a finished
+one of a smaller budget extended. A retrain reads its run's folder, so on Ray it needs a node that
+sees the store.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from acganirl.algorithms import algorithm
+from acganirl.bench.attempt import RETRAIN_TASK
+from acganirl.bench.jobs import Job, read_record
+from acganirl.bench.status import RunStatus
+from acganirl.bench.suites import Retrain
+from acganirl.errors import UserError
+from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT
+
+
+
+def retrain_folder(run_dir: Path, seed: int) -> Path:
+    """Where ``acganirl retrain RUN_DIR --seed SEED`` writes."""
+    return run_dir / f"retrain-s{seed}"
+
+
+def retrain_status(path: Path, steps: int) -> RunStatus:
+    """``finished``: its ``result.json`` has a budget of at least ``steps``; ``failed``: its last attempt
+    failed; ``resumable``: a retrain was started (or finished on a smaller budget, which is extended)."""
+    result = path / RESULT
+    if result.is_file() and (path / METRICS).is_file():
+        try:
+            if json.loads(result.read_text())["budget"] >= steps:
+                return "finished"
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+    if (path / BENCH_ERROR).is_file():
+        return "failed"
+    return "resumable" if (path / CONFIG).is_file() else "new"
+
+
+@dataclass
+class RetrainJob(Job):
+    """The retrain of one finished run (``path`` is its retrain folder; ``specs`` are the run's)."""
+
+    steps: int = 0
+    seed: int = 1
+
+    @property
+    def config(self) -> dict:
+        return {RETRAIN_TASK: {"steps": self.steps, "seed": self.seed}}
+
+    @property
+    def label(self) -> str:
+        return f"retrain s{self.seed} of {self.specs[0].label}"
+
+    @property
+    def status(self) -> RunStatus:
+        return retrain_status(self.path, self.steps)
+
+
+def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
+    """One retrain job per finished run of ``jobs`` that learns a reward (of ``retrain``'s algos and envs)."""
+    out = []
+    for job in jobs:
+        if job.status != "finished" or not retrained(job, retrain):
+            continue
+        path = retrain_folder(job.path, retrain.seed)
+        out.append(RetrainJob(f"{job.key}-retrain-s{retrain.seed}", path, list(job.specs),
+                              attempts=read_record(path).get("attempts", []), steps=retrain.steps, seed=retrain.seed))
+    return out
+
+
+def checkpoint_interactions(path: Path) -> int:
+    """The interactions of the retrain's checkpoint in ``path``; 0 if it has none (a corrupt one fails the resume
+    itself, with its message)."""
+    import pickle
+
+    try:
+        return int(pickle.loads((path / CHECKPOINT).read_bytes())["interactions"])
+    except Exception:  # noqa: BLE001
+        return 0
+
+
+def retrained(job: Job, retrain: Retrain) -> bool:
+    """The run's reward is retrained: its algorithm learns one, and ``retrain`` takes its algo and env."""
+    spec = job.specs[0]
+    return algorithm(spec.algo).has_irl_phase and retrain.applies_to(spec.algo, spec.env_id)
+
+
+def run_retrain(task: dict, path: Path) -> None:
+    """Run or resume the retrain ``task`` ({"steps", "seed"}) in ``path``, a run folder's retrain folder."""
+    import shutil
+
+    from acganirl.reward_export import retrain
+
+    run_dir = path.parent
+    if not (run_dir / CONFIG).is_file():
+        raise UserError(f"the retrain in {path} needs its run's folder {run_dir}, which this process cannot see")
+    if path.exists() and not (path / CHECKPOINT).is_file():  # an attempt that failed before its first checkpoint
+        shutil.rmtree(path)
+    retrain(run_dir, task["steps"], task["seed"], out=path, progress=False)

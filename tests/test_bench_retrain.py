@@ -1,0 +1,137 @@
+"""acganirl bench's retrain stage: each finished IRL run's reward retrained from scratch, reused, extended, reported."""
+
+import csv
+import json
+import math
+
+import pytest
+
+from acganirl.bench.retrain_stage import retrain_status
+from acganirl.bench.run_suite import run_suite
+from acganirl.bench.suites import Retrain, load_suite_file, suite_from_dict, suite_to_dict
+from acganirl.errors import UserError
+
+SMALL = {"hidden": [32, 32], "batch_size": 32}
+SUITE = {  # a tiny IRL run and a BC run on InvertedPendulum-v5 (R_random recorded), the IRL run's reward retrained
+    "name": "retrain-stage", "preset": "paper", "algos": ["irl", "bc"], "envs": ["InvertedPendulum-v5"], "seeds": [0],
+    "per_env": {"InvertedPendulum-v5": {"total_steps": 1_200}},
+    "common": {"n_demos": 4, "policy.learning_starts": 200, "policy.eval_every": 200, "policy.eval_episodes": 1,
+               "policy.checkpoint_every": 400, "policy.agent": SMALL, "maxent.hidden": [32, 32],
+               "maxent.batch_size": 32, "bc.hidden": [32, 32], "bc.steps": 100},
+    "retrain": {"steps": 600, "seed": 1},
+}
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def attempts(folder):
+    return json.loads((folder / "bench.json").read_text())["attempts"]
+
+
+@pytest.mark.bench
+def test_a_suites_retrain_stage_retrains_each_reward_once_extends_it_and_reports_it(tmp_path, capsys):
+    store, out = tmp_path / "store", tmp_path / "out"
+    report = run_suite(suite_from_dict(SUITE), out, store=store)
+    (irl_run,) = store.glob("irl-*")
+    folder = irl_run / "retrain-s1"
+    assert not list(store.glob("bc-*/retrain-s1"))  # BC learns no reward: no retrain
+    result = json.loads((folder / "result.json").read_text())
+    assert result["budget"] == 600 and result["interactions"] == 600
+    assert [a["ok"] for a in attempts(folder)] == [True] and attempts(folder)[0]["resumed_from"] is None
+    check = json.loads((folder / "reward_check.json").read_text())
+    evaluations = read_csv(folder / "metrics.csv")
+    assert [int(r["interactions"]) for r in evaluations] == [200, 400, 600]
+
+    (row,) = read_csv(out / "retrains.csv")
+    final_return = sum(float(r["eval_return_mean"]) for r in evaluations) / 3  # fewer than 5 evaluations: all
+    assert row["status"] == "finished" and row["algo"] == "irl" and row["retrain_seed"] == "1"
+    assert math.isclose(float(row["final_return"]), final_return)
+    assert math.isclose(float(row["r_phi_retrain"]), check["retrain_latest"]["r_phi"])
+    for name in ("final", "best", "run_final"):  # normalised by the recorded R_random and the run's expert
+        assert math.isfinite(float(row[name]))
+    assert float(row["best"]) >= float(row["final"])
+    text = report.read_text()
+    section = text.split("## The learned reward, retrained from scratch")[1].split("\n## ")[0]
+    (line,) = [x for x in section.splitlines() if x.startswith("| InvertedPendulum-v5")]
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[:5] == ["InvertedPendulum-v5", "default", "irl", "0", "finished, 600"]
+    assert cells[7] == f"{float(row['final']):.2f}" and cells[10].startswith(f"{float(row['r_phi_retrain']):.2f} / ")
+    assert "retrain-s1" in section and "and 1 retrain (local runner)" in text
+
+    capsys.readouterr()
+    run_suite(suite_from_dict(SUITE), out, store=store)  # a second invocation: nothing is run again
+    assert "retrain stage: 1 retrain of finished runs (1 finished), 0 more after their runs" in capsys.readouterr().out
+    assert len(attempts(folder)) == 1
+
+    longer = {**SUITE, "retrain": {"steps": 800, "seed": 1}}  # a larger budget extends the same retrain
+    assert retrain_status(folder, 800) == "resumable"
+    run_suite(suite_from_dict(longer), out, store=store)
+    assert [a["resumed_from"] for a in attempts(folder)] == [None, 600]
+    assert read_csv(folder / "metrics.csv")[:3] == evaluations
+    assert json.loads((folder / "result.json").read_text())["interactions"] == 800
+    assert retrain_status(folder, 800) == "finished"
+
+
+@pytest.mark.bench
+def test_a_retrain_that_fails_is_recorded_in_its_folder_and_reported(tmp_path):
+    store, out = tmp_path / "store", tmp_path / "out"
+    suite = suite_from_dict({**SUITE, "algos": ["irl"], "retrain": {"steps": 400}})
+    run_suite(suite, out, store=store, retries=0)
+    (irl_run,) = store.glob("irl-*")
+    (irl_run / "reward.msgpack").rename(irl_run / "reward.moved")  # the reward it retrains on is gone
+    run_suite(suite_from_dict({**SUITE, "algos": ["irl"], "retrain": {"steps": 400, "seed": 2}}), out, store=store,
+              retries=0)
+    folder = irl_run / "retrain-s2"
+    error = json.loads((folder / "error.json").read_text())["error"]
+    assert "no learned reward at" in error and retrain_status(folder, 400) == "failed"
+    (row,) = read_csv(out / "retrains.csv")
+    assert row["status"] == "failed" and row["error"] == error
+    assert f"failed: {error}" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize("retrain, message", [
+    (5, "retrain must be a table with steps and an optional seed, algos and envs"),
+    ({"steps": 100, "algos": ["bc"]}, "retrain.algos: 'bc' learns no reward to retrain"),
+    ({"steps": 100, "envs": "Hopper-v5"}, "retrain.envs must be a non-empty list of strings"),
+    ({"seed": 1}, "retrain.steps must be a positive integer, got None"),
+    ({"steps": 0}, "retrain.steps must be a positive integer, got 0"),
+    ({"steps": 100, "seed": -1}, "retrain.seed must be a non-negative integer, got -1"),
+    ({"steps": 100, "lr": 1e-3}, "retrain has unknown field(s) lr"),
+])
+def test_a_malformed_retrain_stage_is_one_line(retrain, message):
+    with pytest.raises(UserError, match="^[^\n]*$") as info:
+        suite_from_dict({**SUITE, "retrain": retrain})
+    assert message in str(info.value)
+
+
+def test_the_retrain_stage_reads_from_toml_and_round_trips_through_suite_json(tmp_path):
+    path = tmp_path / "suite.toml"
+    path.write_text('name = "x"\nalgos = ["irl"]\nenvs = ["Hopper-v5"]\nseeds = [0]\n[retrain]\nsteps = 300000\n')
+    suite = load_suite_file(path)
+    assert suite.retrain == Retrain(steps=300_000, seed=1)
+    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite)))).retrain == suite.retrain
+    only = suite_from_dict({**SUITE, "retrain": {"steps": 10, "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"]}}).retrain
+    assert only == Retrain(10, 1, ("ac-gan-irl",), ("Hopper-v5",))
+    assert only.applies_to("ac-gan-irl", "Hopper-v5") and not only.applies_to("irl", "Hopper-v5")
+    assert not only.applies_to("ac-gan-irl", "Walker2d-v5")
+    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite_from_dict({**SUITE, "retrain": {
+        "steps": 10, "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"]}}))))).retrain == only
+    assert "retrain" not in suite_to_dict(suite_from_dict({**SUITE, "retrain": None}))
+
+
+def test_a_retrain_folders_status_follows_its_files(tmp_path):
+    folder = tmp_path / "retrain-s1"
+    assert retrain_status(folder, 100) == "new"
+    folder.mkdir()
+    (folder / "config.json").write_text("{}")
+    assert retrain_status(folder, 100) == "resumable"
+    (folder / "metrics.csv").write_text("interactions\n")
+    (folder / "result.json").write_text(json.dumps({"budget": 100}))
+    assert retrain_status(folder, 100) == "finished" and retrain_status(folder, 200) == "resumable"
+    (folder / "result.json").write_text("{not json")
+    assert retrain_status(folder, 100) == "resumable"
+    (folder / "error.json").write_text("{}")
+    assert retrain_status(folder, 100) == "failed"
