@@ -93,7 +93,8 @@ def test_a_retrain_that_fails_is_recorded_in_its_folder_and_reported(tmp_path):
 
 
 @pytest.mark.parametrize("retrain, message", [
-    (5, "retrain must be a table with steps and an optional seed, algos and envs"),
+    (5, "retrain must be a table with steps and an optional seed, algos, envs and settings"),
+    ({"steps": 100, "settings": ["4 episodes"]}, "retrain.settings: no setting named '4 episodes'"),
     ({"steps": 100, "algos": ["bc"]}, "retrain.algos: 'bc' learns no reward to retrain"),
     ({"steps": 100, "envs": "Hopper-v5"}, "retrain.envs must be a non-empty list of strings"),
     ({"seed": 1}, "retrain.steps must be a positive integer, got None"),
@@ -113,12 +114,14 @@ def test_the_retrain_stage_reads_from_toml_and_round_trips_through_suite_json(tm
     suite = load_suite_file(path)
     assert suite.retrain == Retrain(steps=300_000, seed=1)
     assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite)))).retrain == suite.retrain
-    only = suite_from_dict({**SUITE, "retrain": {"steps": 10, "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"]}}).retrain
-    assert only == Retrain(10, 1, ("ac-gan-irl",), ("Hopper-v5",))
-    assert only.applies_to("ac-gan-irl", "Hopper-v5") and not only.applies_to("irl", "Hopper-v5")
-    assert not only.applies_to("ac-gan-irl", "Walker2d-v5")
-    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite_from_dict({**SUITE, "retrain": {
-        "steps": 10, "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"]}}))))).retrain == only
+    fields = {"steps": 10, "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"], "settings": ["default"]}
+    only = suite_from_dict({**SUITE, "retrain": fields}).retrain
+    assert only == Retrain(10, 1, ("ac-gan-irl",), ("Hopper-v5",), ("default",))
+    assert only.applies_to("ac-gan-irl", "Hopper-v5", "default") and not only.applies_to("irl", "Hopper-v5", "default")
+    assert not only.applies_to("ac-gan-irl", "Walker2d-v5", "default")
+    assert not only.applies_to("ac-gan-irl", "Hopper-v5", "other")
+    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite_from_dict({**SUITE, "retrain": fields}))))
+                           ).retrain == only
     assert "retrain" not in suite_to_dict(suite_from_dict({**SUITE, "retrain": None}))
 
 
@@ -135,3 +138,38 @@ def test_a_retrain_folders_status_follows_its_files(tmp_path):
     assert retrain_status(folder, 100) == "resumable"
     (folder / "error.json").write_text("{}")
     assert retrain_status(folder, 100) == "failed"
+
+
+def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episode_on_hopper_and_walker(tmp_path):
+    """Item 4 of the few-demo protocol as its suite defines it: with every run finished, the retrain stage picks
+    the AC-GAN-IRL runs of the one-episode setting on Hopper-v5 and Walker2d-v5, seeds 0-2, and nothing else."""
+    from acganirl.bench.keys import Store
+    from acganirl.bench.run_suite import plan
+    from acganirl.bench.runspec import expand
+    from acganirl.bench.retrain_stage import retrain_jobs
+    from acganirl.bench.suites import FEW_DEMO
+
+    jobs = plan(expand(FEW_DEMO), Store(tmp_path / "store"))
+    for job in jobs:  # a finished run's two files
+        job.path.mkdir(parents=True)
+        (job.path / "summary.json").write_text("{}")
+        (job.path / "metrics.csv").write_text("interactions\n")
+    picked = {(j.specs[0].algo, j.specs[0].env_id, j.specs[0].setting, j.specs[0].seed)
+              for j in retrain_jobs(jobs, FEW_DEMO.retrain)}
+    assert picked == {("ac-gan-irl", env, "1 episode", seed) for env in ("Hopper-v5", "Walker2d-v5")
+                      for seed in (0, 1, 2)}
+    assert FEW_DEMO.retrain.steps == 300_000 and FEW_DEMO.retrain.seed == 1
+
+
+def test_a_retrain_folder_with_results_but_no_checkpoint_is_kept_and_named(tmp_path):
+    """A committed result folder keeps no checkpoint: the stage neither deletes nor restarts it."""
+    from acganirl.bench.retrain_stage import run_retrain
+
+    run = tmp_path / "run"
+    folder = run / "retrain-s1"
+    folder.mkdir(parents=True)
+    (run / "config.json").write_text("{}")
+    (folder / "metrics.csv").write_text("interactions,eval_return_mean\n2000,10.0\n")
+    with pytest.raises(UserError, match="holds a retrain's results but no checkpoint") as info:
+        run_retrain({"steps": 4000, "seed": 1}, folder)
+    assert "\n" not in str(info.value) and (folder / "metrics.csv").is_file()

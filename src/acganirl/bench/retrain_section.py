@@ -74,9 +74,10 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
     write_csv(out / "retrains.csv", rows, FIELDS)
     r = suite.retrain
     which = ""
-    if r.algos or r.envs:
+    if r.algos or r.envs or r.settings:
         which = " (" + "; ".join(x for x in (r.algos and f"algorithms {', '.join(r.algos)}",
-                                            r.envs and f"envs {', '.join(r.envs)}") if x) + ")"
+                                            r.envs and f"envs {', '.join(r.envs)}",
+                                            r.settings and f"settings {', '.join(r.settings)}") if x) + ")"
     lines = ["## The learned reward, retrained from scratch", "",
              f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with the run's pi_k settings and seed "
              f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}`; its "

@@ -19,6 +19,7 @@ from pathlib import Path
 from acganirl.algorithms import algorithm
 from acganirl.bench.attempt import RETRAIN_TASK
 from acganirl.bench.jobs import Job, read_record
+from acganirl.bench.records import read_csv
 from acganirl.bench.status import RunStatus
 from acganirl.bench.suites import Retrain
 from acganirl.errors import UserError
@@ -90,9 +91,9 @@ def checkpoint_interactions(path: Path) -> int:
 
 
 def retrained(job: Job, retrain: Retrain) -> bool:
-    """The run's reward is retrained: its algorithm learns one, and ``retrain`` takes its algo and env."""
-    spec = job.specs[0]
-    return algorithm(spec.algo).has_irl_phase and retrain.applies_to(spec.algo, spec.env_id)
+    """The run's reward is retrained: its algorithm learns one, and ``retrain`` takes its algo, env and setting
+    (of any of the run's specs: specs of one config share the run)."""
+    return any(algorithm(s.algo).has_irl_phase and retrain.applies_to(s.algo, s.env_id, s.setting) for s in job.specs)
 
 
 def run_retrain(task: dict, path: Path) -> None:
@@ -104,6 +105,9 @@ def run_retrain(task: dict, path: Path) -> None:
     run_dir = path.parent
     if not (run_dir / CONFIG).is_file():
         raise UserError(f"the retrain in {path} needs its run's folder {run_dir}, which this process cannot see")
-    if path.exists() and not (path / CHECKPOINT).is_file():  # an attempt that failed before its first checkpoint
-        shutil.rmtree(path)
+    if path.exists() and not (path / CHECKPOINT).is_file():
+        if (path / RESULT).is_file() or len(read_csv(path / METRICS)) > 0:
+            raise UserError(f"{path} holds a retrain's results but no checkpoint to go on from (a copied result "
+                            "folder?): move it away to retrain again")
+        shutil.rmtree(path)  # an attempt that stopped before its first evaluation: nothing of it to keep
     retrain(run_dir, task["steps"], task["seed"], out=path, progress=False)

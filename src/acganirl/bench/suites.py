@@ -24,6 +24,7 @@ Built-in suites (:data:`SUITES`): ``paper``, ``lr``, ``smoke`` and ``few-demo``.
     name = "lr=1e-3"
     algos = ["ac-gan-irl"]          # optional: the setting's runs are made for these algos only
     envs = ["Pendulum-v1"]          # optional: and on these envs only
+    settings = ["lr=1e-3"]          # optional: and of these settings only
     overrides = { "generator.agent.actor_lr" = 1e-3, "generator.agent.critic_lr" = 1e-3 }
     [retrain]                       # optional: each finished run's learned reward, retrained from scratch
     steps = 20000
@@ -78,9 +79,12 @@ class Retrain:
     """Only the rewards of these algorithms (None: of every algorithm with a MaxEnt IRL phase)."""
     envs: tuple[str, ...] | None = None
     """Only on these envs (None: every env)."""
+    settings: tuple[str, ...] | None = None
+    """Only the runs of these settings, by name (None: every setting)."""
 
-    def applies_to(self, algo: str, env_id: str) -> bool:
-        return (self.algos is None or algo in self.algos) and (self.envs is None or env_id in self.envs)
+    def applies_to(self, algo: str, env_id: str, setting: str) -> bool:
+        return ((self.algos is None or algo in self.algos) and (self.envs is None or env_id in self.envs)
+                and (self.settings is None or setting in self.settings))
 
 
 @dataclass(frozen=True)
@@ -184,9 +188,12 @@ FEW_DEMO = Suite(
     settings=(Setting("1 episode", {"n_demos": 1}),
               Setting("4 episodes, 1 in 20", {"n_demos": 4, "demo_subsample": 20}, envs=("Hopper-v5", "Walker2d-v5"))),
     metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
+    retrain=Retrain(FEW_DEMO_BUDGET, seed=1, algos=("ac-gan-irl",), envs=("Hopper-v5", "Walker2d-v5"),
+                    settings=("1 episode",)),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
                 "20 transitions (DAC's protocol) on two; 300,000 interactions per run; normalised returns, their "
-                "interquartile mean over tasks with stratified bootstrap intervals.")
+                "interquartile mean over tasks with stratified bootstrap intervals; the recommended row's reward "
+                "from one episode retrained from scratch on Hopper-v5 and Walker2d-v5.")
 
 SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE, FEW_DEMO)}
 
@@ -254,7 +261,7 @@ def suite_from_dict(data: dict, where: str = "suite") -> Suite:
                  common=_table(data.get("common", {}), "common", where), settings=settings,
                  metric2_at=tuple(float(x) for x in metric2_at), description=str(data.get("description", "")),
                  normalised=_flag(data.get("normalised", False), "normalised", where),
-                 retrain=_retrain(data.get("retrain"), where))
+                 retrain=_retrain(data.get("retrain"), settings, where))
 
 
 def suite_to_dict(suite: Suite) -> dict:
@@ -269,8 +276,8 @@ def suite_to_dict(suite: Suite) -> dict:
 
 
 def _retrain_to_dict(retrain: Retrain) -> dict:
-    return {"steps": retrain.steps, "seed": retrain.seed, **({"algos": list(retrain.algos)} if retrain.algos else {}),
-            **({"envs": list(retrain.envs)} if retrain.envs else {})}
+    return {"steps": retrain.steps, "seed": retrain.seed,
+            **{name: list(getattr(retrain, name)) for name in ("algos", "envs", "settings") if getattr(retrain, name)}}
 
 
 def _names(value, key: str, where: str) -> tuple[str, ...]:
@@ -298,15 +305,15 @@ def _setting(value, index: int, where: str) -> Setting:
                    None if envs is None else _names(envs, f"settings[{index}].envs", where))
 
 
-def _retrain(value, where: str) -> Retrain | None:
+def _retrain(value, settings: tuple[Setting, ...], where: str) -> Retrain | None:
     if value is None:
         return None
     if not isinstance(value, dict):
-        raise UserError(f"{where}: retrain must be a table with steps and an optional seed, algos and envs")
-    unknown = set(value) - {"steps", "seed", "algos", "envs"}
+        raise UserError(f"{where}: retrain must be a table with steps and an optional seed, algos, envs and settings")
+    unknown = set(value) - {"steps", "seed", "algos", "envs", "settings"}
     if unknown:
         raise UserError(f"{where}: retrain has unknown field(s) {', '.join(sorted(unknown))} "
-                        "(it has steps, seed, algos and envs)")
+                        "(it has steps, seed, algos, envs and settings)")
     steps, seed = value.get("steps"), value.get("seed", 1)
     if type(steps) is not int or steps <= 0:
         raise UserError(f"{where}: retrain.steps must be a positive integer, got {steps!r}")
@@ -318,7 +325,13 @@ def _retrain(value, where: str) -> Retrain | None:
         if algo not in IRL_ALGOS:
             raise UserError(f"{where}: retrain.algos: {algo!r} learns no reward to retrain; choose from "
                             f"{', '.join(IRL_ALGOS)}")
-    return Retrain(steps, seed, algos, None if envs is None else _names(envs, "retrain.envs", where))
+    names = value.get("settings")
+    names = None if names is None else _names(names, "retrain.settings", where)
+    for name in names or ():
+        if name not in {s.name for s in settings}:
+            raise UserError(f"{where}: retrain.settings: no setting named {name!r}")
+    return Retrain(steps, seed, algos, None if envs is None else _names(envs, "retrain.envs", where),
+                   names)
 
 
 def _flag(value, key: str, where: str) -> bool:
