@@ -94,8 +94,10 @@ def test_a_retrain_that_fails_is_recorded_in_its_folder_and_reported(tmp_path):
 
 @pytest.mark.parametrize("retrain, message", [
     (5, "retrain must be a table with steps and an optional seed, algos, envs and settings"),
-    ({"steps": 100, "settings": ["4 episodes"]}, "retrain.settings: no setting named '4 episodes'"),
-    ({"steps": 100, "algos": ["bc"]}, "retrain.algos: 'bc' learns no reward to retrain"),
+    ({"steps": 100, "settings": ["4 episodes"]}, "retrain.settings: '4 episodes' is not one of the suite's settings"),
+    ({"steps": 100, "envs": ["Hopper-v4"]}, "retrain.envs: 'Hopper-v4' is not one of the suite's envs"),
+    ({"steps": 100, "algos": ["gan-irl"]}, "retrain.algos: 'gan-irl' is not one of the suite's algos (irl, bc)"),
+    ({"steps": 100, "algos": ["bc"]}, "retrain.algos: bc learns no reward to retrain; choose from irl"),
     ({"steps": 100, "envs": "Hopper-v5"}, "retrain.envs must be a non-empty list of strings"),
     ({"seed": 1}, "retrain.steps must be a positive integer, got None"),
     ({"steps": 0}, "retrain.steps must be a positive integer, got 0"),
@@ -110,17 +112,18 @@ def test_a_malformed_retrain_stage_is_one_line(retrain, message):
 
 def test_the_retrain_stage_reads_from_toml_and_round_trips_through_suite_json(tmp_path):
     path = tmp_path / "suite.toml"
-    path.write_text('name = "x"\nalgos = ["irl"]\nenvs = ["Hopper-v5"]\nseeds = [0]\n[retrain]\nsteps = 300000\n')
+    path.write_text('name = "x"\nalgos = ["irl", "ac-gan-irl"]\nenvs = ["Hopper-v5"]\nseeds = [0]\n[retrain]\nsteps = 300000\n')
     suite = load_suite_file(path)
     assert suite.retrain == Retrain(steps=300_000, seed=1)
     assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite)))).retrain == suite.retrain
     fields = {"steps": 10, "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"], "settings": ["default"]}
-    only = suite_from_dict({**SUITE, "retrain": fields}).retrain
+    wider = {**SUITE, "algos": ["ac-gan-irl", "irl"], "envs": ["Hopper-v5", "Walker2d-v5"]}
+    only = suite_from_dict({**wider, "retrain": fields}).retrain
     assert only == Retrain(10, 1, ("ac-gan-irl",), ("Hopper-v5",), ("default",))
     assert only.applies_to("ac-gan-irl", "Hopper-v5", "default") and not only.applies_to("irl", "Hopper-v5", "default")
     assert not only.applies_to("ac-gan-irl", "Walker2d-v5", "default")
     assert not only.applies_to("ac-gan-irl", "Hopper-v5", "other")
-    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite_from_dict({**SUITE, "retrain": fields}))))
+    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite_from_dict({**wider, "retrain": fields}))))
                            ).retrain == only
     assert "retrain" not in suite_to_dict(suite_from_dict({**SUITE, "retrain": None}))
 
@@ -161,15 +164,26 @@ def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episod
     assert FEW_DEMO.retrain.steps == 300_000 and FEW_DEMO.retrain.seed == 1
 
 
-def test_a_retrain_folder_with_results_but_no_checkpoint_is_kept_and_named(tmp_path):
-    """A committed result folder keeps no checkpoint: the stage neither deletes nor restarts it."""
-    from acganirl.bench.retrain_stage import run_retrain
+def test_a_retrain_folder_without_a_checkpoint_is_started_again_unless_it_holds_a_finished_result(tmp_path):
+    """A killed attempt's evaluations without a checkpoint are removed (nothing to go on from); a committed result
+    folder (result.json, its checkpoint stripped) is neither deleted nor restarted."""
+    from acganirl.bench.retrain_stage import run_retrain, start_clean
 
-    run = tmp_path / "run"
-    folder = run / "retrain-s1"
-    folder.mkdir(parents=True)
-    (run / "config.json").write_text("{}")
-    (folder / "metrics.csv").write_text("interactions,eval_return_mean\n2000,10.0\n")
-    with pytest.raises(UserError, match="holds a retrain's results but no checkpoint") as info:
-        run_retrain({"steps": 4000, "seed": 1}, folder)
-    assert "\n" not in str(info.value) and (folder / "metrics.csv").is_file()
+    killed = tmp_path / "run" / "retrain-s1"
+    killed.mkdir(parents=True)
+    (killed / "config.json").write_text("{}")
+    (killed / "metrics.csv").write_text("interactions,eval_return_mean\n2000,10.0\n")
+    assert retrain_status(killed, 4000) == "resumable"
+    start_clean(killed)
+    assert not killed.exists()
+
+    committed = tmp_path / "committed" / "retrain-s1"
+    committed.mkdir(parents=True)
+    (committed.parent / "config.json").write_text("{}")
+    (committed / "metrics.csv").write_text("interactions,eval_return_mean\n2000,10.0\n")
+    (committed / "result.json").write_text(json.dumps({"budget": 2000}))
+    with pytest.raises(UserError, match="holds a finished retrain without its checkpoint") as info:
+        run_retrain({"steps": 4000, "seed": 1}, committed)
+    assert "\n" not in str(info.value) and (committed / "metrics.csv").is_file() and (committed / "result.json").is_file()
+    with pytest.raises(UserError, match="needs its run's folder"):  # a Ray node that does not see the store
+        run_retrain({"steps": 4000, "seed": 1}, tmp_path / "elsewhere" / "retrain-s1")

@@ -19,7 +19,7 @@ import tempfile
 import uuid
 from pathlib import Path
 
-from acganirl.bench.attempt import one_line, run_attempt
+from acganirl.bench.attempt import RETRAIN_TASK, one_line, run_attempt
 from acganirl.bench.jobs import Job, replace_dir, report_attempt
 from acganirl.errors import UserError
 
@@ -79,7 +79,7 @@ def execute_on_ray(jobs: list[Job], retries: int, address: str | None, workers: 
 
         def submit(job: Job, number: int) -> None:
             token_file, token = tokens[job.path.parent]
-            packed = pack(job.path) if job.path.is_dir() else None
+            packed = pack(job.path) if job.path.is_dir() and RETRAIN_TASK not in job.config else None
             ref = task.remote(job.config, str(job.path.resolve()), str(token_file.resolve()), token, packed)
             pending[ref] = (job, number)
             log(f"  start {job.label} ({job.status}) as a Ray task")
@@ -106,8 +106,9 @@ def execute_on_ray(jobs: list[Job], retries: int, address: str | None, workers: 
 
 
 def ray_attempt(config: dict, run_dir: str, token_file: str, token: str, packed: bytes | None) -> dict:
-    """The task: one attempt in place if this node sees the store, else in a temporary copy sent back."""
-    if _sees(token_file, token):
+    """The task: one attempt in place if this node sees the store, else in a temporary copy sent back. A retrain
+    reads its run's folder, so it always runs in place: where the store is not seen, it fails naming that folder."""
+    if _sees(token_file, token) or RETRAIN_TASK in config:
         return {"attempt": run_attempt(config, run_dir, "ray"), "packed": None}
     with tempfile.TemporaryDirectory() as tmp:
         local = unpack(packed, Path(tmp)) if packed is not None else Path(tmp) / Path(run_dir).name

@@ -43,7 +43,7 @@ def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[di
         row = {"env": spec.env_id, "setting": spec.setting, "algo": spec.algo, "seed": spec.seed,
                "retrain_seed": job.seed, "status": status, "budget": job.steps, "retrain_dir": str(job.path)}
         if status == "failed":
-            row["error"] = json.loads((job.path / BENCH_ERROR).read_text()).get("error", "")
+            row["error"] = _read_json(job.path / BENCH_ERROR).get("error", "(error.json unreadable)")
         returns = [(float(r["interactions"]), float(r["eval_return_mean"])) for r in read_csv(job.path / METRICS)]
         random = randoms.get(spec.env_id)
         expert = run.summary.expert_return if run is not None and run.summary is not None else None
@@ -59,9 +59,8 @@ def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[di
             if own:
                 row["run_final"] = _normalised(float(np.mean(own)), random, expert)
         row.update(_check_cells(job.path / REWARD_CHECK))
-        result = job.path / RESULT
-        if result.is_file():
-            row["wall_time_s"] = json.loads(result.read_text()).get("wall_time_s")
+        result = _read_json(job.path / RESULT)
+        row.update({k: result[k] for k in ("budget", "wall_time_s") if k in result})  # a larger budget made before
         rows.append(row)
     return rows
 
@@ -80,7 +79,7 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
                                             r.settings and f"settings {', '.join(r.settings)}") if x) + ")"
     lines = ["## The learned reward, retrained from scratch", "",
              f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with the run's pi_k settings and seed "
-             f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}`; its "
+             f"{r.seed}, for {r.steps:,} interactions (or more, where a retrain with a larger budget was made before) (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}`; its "
              f"folder is the run's `retrain-s{r.seed}`). Final: the mean of its last {LAST_EVALUATIONS} true-reward "
              f"evaluations; normalised, (R - R_random) / (R_expert - R_random), where the task's R_random is "
              f"known; the run's pi_k: its own final on the same scale. r_phi per step: on the retrain's latest "
@@ -99,15 +98,23 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
 
 
 def _check_cells(path: Path) -> dict:
-    if not path.is_file():
+    check = _read_json(path)
+    try:
+        mine, demo = check["retrain_latest"], check["demonstrations"]
+        return {"r_phi_retrain": mine["r_phi"], "r_phi_demonstrations": demo["r_phi"],
+                "true_reward_retrain": mine["true_reward"], "true_reward_demonstrations": demo["true_reward"],
+                "overrated": check["overrated"]}
+    except (KeyError, TypeError):  # no check (skipped, not written yet, or unreadable)
         return {}
-    check = json.loads(path.read_text())
-    if "skipped" in check:
+
+
+def _read_json(path: Path) -> dict:
+    """A retrain's JSON file, or {} where it is missing or unreadable: one bad file never stops the report."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
         return {}
-    mine, demo = check["retrain_latest"], check["demonstrations"]
-    return {"r_phi_retrain": mine["r_phi"], "r_phi_demonstrations": demo["r_phi"],
-            "true_reward_retrain": mine["true_reward"], "true_reward_demonstrations": demo["true_reward"],
-            "overrated": check["overrated"]}
+    return data if isinstance(data, dict) else {}
 
 
 def _normalised(value: float, random: float, expert: float) -> float:
@@ -115,7 +122,7 @@ def _normalised(value: float, random: float, expert: float) -> float:
 
 
 def _status(row: dict) -> str:
-    if row["status"] == "finished":
+    if row["status"] == "finished" and row.get("interactions"):
         return f"finished, {row['interactions']:,}"
     if row["status"] == "failed":
         return f"failed: {row.get('error', '')}"

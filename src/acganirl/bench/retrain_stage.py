@@ -19,7 +19,6 @@ from pathlib import Path
 from acganirl.algorithms import algorithm
 from acganirl.bench.attempt import RETRAIN_TASK
 from acganirl.bench.jobs import Job, read_record
-from acganirl.bench.records import read_csv
 from acganirl.bench.status import RunStatus
 from acganirl.bench.suites import Retrain
 from acganirl.errors import UserError
@@ -71,10 +70,11 @@ def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
     """One retrain job per finished run of ``jobs`` that learns a reward (of ``retrain``'s algos and envs)."""
     out = []
     for job in jobs:
-        if job.status != "finished" or not retrained(job, retrain):
+        specs = selected_specs(job, retrain)
+        if job.status != "finished" or not specs:
             continue
         path = retrain_folder(job.path, retrain.seed)
-        out.append(RetrainJob(f"{job.key}-retrain-s{retrain.seed}", path, list(job.specs),
+        out.append(RetrainJob(f"{job.key}-retrain-s{retrain.seed}", path, specs,
                               attempts=read_record(path).get("attempts", []), steps=retrain.steps, seed=retrain.seed))
     return out
 
@@ -90,24 +90,33 @@ def checkpoint_interactions(path: Path) -> int:
         return 0
 
 
-def retrained(job: Job, retrain: Retrain) -> bool:
-    """The run's reward is retrained: its algorithm learns one, and ``retrain`` takes its algo, env and setting
-    (of any of the run's specs: specs of one config share the run)."""
-    return any(algorithm(s.algo).has_irl_phase and retrain.applies_to(s.algo, s.env_id, s.setting) for s in job.specs)
+def selected_specs(job: Job, retrain: Retrain) -> list:
+    """The run's specs whose reward ``retrain`` takes (its algorithm learns one; ``retrain``'s algos, envs and
+    settings include it); specs of one config share the run, so any of them selects it."""
+    return [s for s in job.specs
+            if algorithm(s.algo).has_irl_phase and retrain.applies_to(s.algo, s.env_id, s.setting)]
 
 
 def run_retrain(task: dict, path: Path) -> None:
     """Run or resume the retrain ``task`` ({"steps", "seed"}) in ``path``, a run folder's retrain folder."""
-    import shutil
-
     from acganirl.reward_export import retrain
 
     run_dir = path.parent
     if not (run_dir / CONFIG).is_file():
         raise UserError(f"the retrain in {path} needs its run's folder {run_dir}, which this process cannot see")
-    if path.exists() and not (path / CHECKPOINT).is_file():
-        if (path / RESULT).is_file() or len(read_csv(path / METRICS)) > 0:
-            raise UserError(f"{path} holds a retrain's results but no checkpoint to go on from (a copied result "
-                            "folder?): move it away to retrain again")
-        shutil.rmtree(path)  # an attempt that stopped before its first evaluation: nothing of it to keep
+    start_clean(path)
     retrain(run_dir, task["steps"], task["seed"], out=path, progress=False)
+
+
+def start_clean(path: Path) -> None:
+    """Before a retrain in ``path``: a folder with a checkpoint goes on from it; one without a checkpoint is an
+    attempt that stopped before its first (its evaluations cannot be continued) and is removed, unless it holds
+    a finished retrain's ``result.json`` (a result folder copied without its checkpoint), which is kept."""
+    import shutil
+
+    if not path.exists() or (path / CHECKPOINT).is_file():
+        return
+    if (path / RESULT).is_file():
+        raise UserError(f"{path} holds a finished retrain without its checkpoint (a copied result folder?), which "
+                        "cannot be extended: move it away to retrain again")
+    shutil.rmtree(path)

@@ -21,7 +21,7 @@ from acganirl.bench.jobs import Job, read_record
 from acganirl.bench.keys import Store, key_of_run_dir
 from acganirl.bench.records import load_outcomes
 from acganirl.bench.report import write_report
-from acganirl.bench.retrain_stage import retrain_jobs, retrained
+from acganirl.bench.retrain_stage import retrain_jobs, selected_specs
 from acganirl.bench.runner import RUNNERS, execute
 from acganirl.bench.runspec import RunSpec, expand
 from acganirl.bench.status import STATUSES
@@ -100,9 +100,9 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
         f"{counts['failed']} failed before (tried again), {counts['new']} new")
     retrains = retrain_jobs(jobs, suite.retrain) if suite.retrain else []
     if suite.retrain:
-        waiting = sum(j.status != "finished" and retrained(j, suite.retrain) for j in jobs)
+        waiting = sum(j.status != "finished" and bool(selected_specs(j, suite.retrain)) for j in jobs)
         log(f"retrain stage: {_count(len(retrains), 'retrain')} of finished runs ("
-            f"{sum(r.status == 'finished' for r in retrains)} finished), {waiting} more after their runs")
+            f"{sum(r.status == 'finished' for r in retrains)} finished); {waiting} selected runs not finished yet")
     if dry_run:
         rows = [[j.label, j.status, len(j.specs), j.key[:8], j.path, getattr(phase_source(j, phases), "name", "-")]
                 for j in [*jobs, *retrains]]

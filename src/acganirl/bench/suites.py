@@ -24,12 +24,13 @@ Built-in suites (:data:`SUITES`): ``paper``, ``lr``, ``smoke`` and ``few-demo``.
     name = "lr=1e-3"
     algos = ["ac-gan-irl"]          # optional: the setting's runs are made for these algos only
     envs = ["Pendulum-v1"]          # optional: and on these envs only
-    settings = ["lr=1e-3"]          # optional: and of these settings only
     overrides = { "generator.agent.actor_lr" = 1e-3, "generator.agent.critic_lr" = 1e-3 }
     [retrain]                       # optional: each finished run's learned reward, retrained from scratch
     steps = 20000
     seed = 1
     algos = ["irl"]                 # optional: only these algorithms' rewards (default: every IRL algorithm's)
+    envs = ["Pendulum-v1"]          # optional: and on these envs only
+    settings = ["lr=1e-3"]          # optional: and of these settings only
     envs = ["Pendulum-v1"]          # optional: and on these envs only
 
 **The paper's budgets.** The paper trains "nearly 10,000, 20,000 and 30,000 iterations"
@@ -261,7 +262,7 @@ def suite_from_dict(data: dict, where: str = "suite") -> Suite:
                  common=_table(data.get("common", {}), "common", where), settings=settings,
                  metric2_at=tuple(float(x) for x in metric2_at), description=str(data.get("description", "")),
                  normalised=_flag(data.get("normalised", False), "normalised", where),
-                 retrain=_retrain(data.get("retrain"), settings, where))
+                 retrain=_retrain(data.get("retrain"), algos, envs, settings, where))
 
 
 def suite_to_dict(suite: Suite) -> dict:
@@ -305,7 +306,8 @@ def _setting(value, index: int, where: str) -> Setting:
                    None if envs is None else _names(envs, f"settings[{index}].envs", where))
 
 
-def _retrain(value, settings: tuple[Setting, ...], where: str) -> Retrain | None:
+def _retrain(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], settings: tuple[Setting, ...],
+             where: str) -> Retrain | None:
     if value is None:
         return None
     if not isinstance(value, dict):
@@ -319,19 +321,25 @@ def _retrain(value, settings: tuple[Setting, ...], where: str) -> Retrain | None
         raise UserError(f"{where}: retrain.steps must be a positive integer, got {steps!r}")
     if type(seed) is not int or seed < 0:
         raise UserError(f"{where}: retrain.seed must be a non-negative integer, got {seed!r}")
-    algos, envs = value.get("algos"), value.get("envs")
-    algos = None if algos is None else _names(algos, "retrain.algos", where)
+    algos = _retrain_names(value, "algos", suite_algos, where)
     for algo in algos or ():
         if algo not in IRL_ALGOS:
-            raise UserError(f"{where}: retrain.algos: {algo!r} learns no reward to retrain; choose from "
-                            f"{', '.join(IRL_ALGOS)}")
-    names = value.get("settings")
-    names = None if names is None else _names(names, "retrain.settings", where)
-    for name in names or ():
-        if name not in {s.name for s in settings}:
-            raise UserError(f"{where}: retrain.settings: no setting named {name!r}")
-    return Retrain(steps, seed, algos, None if envs is None else _names(envs, "retrain.envs", where),
-                   names)
+            raise UserError(f"{where}: retrain.algos: {algo} learns no reward to retrain; choose from "
+                            f"{', '.join(a for a in IRL_ALGOS if a in suite_algos)}")
+    return Retrain(steps, seed, algos, _retrain_names(value, "envs", suite_envs, where),
+                   _retrain_names(value, "settings", tuple(s.name for s in settings), where))
+
+
+def _retrain_names(value: dict, key: str, known: tuple[str, ...], where: str) -> tuple[str, ...] | None:
+    """``retrain.<key>``: None, or names of the suite's ``known`` algos, envs or settings."""
+    if value.get(key) is None:
+        return None
+    names = _names(value[key], f"retrain.{key}", where)
+    for name in names:
+        if name not in known:
+            raise UserError(f"{where}: retrain.{key}: {name!r} is not one of the suite's {key} "
+                            f"({', '.join(known)})")
+    return names
 
 
 def _flag(value, key: str, where: str) -> bool:
