@@ -63,7 +63,7 @@ def test_a_suites_retrain_stage_retrains_each_reward_once_extends_it_and_reports
 
     capsys.readouterr()
     run_suite(suite_from_dict(SUITE), out, store=store)  # a second invocation: nothing is run again
-    assert "retrain stage: 1 retrain of finished runs (1 finished), 0 more after their runs" in capsys.readouterr().out
+    assert "retrain stage: 1 retrain of finished runs (1 finished); 0 selected runs not finished yet" in capsys.readouterr().out
     assert len(attempts(folder)) == 1
 
     longer = {**SUITE, "retrain": {"steps": 800, "seed": 1}}  # a larger budget extends the same retrain
