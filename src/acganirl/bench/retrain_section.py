@@ -79,8 +79,8 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
                                             r.settings and f"settings {', '.join(r.settings)}") if x) + ")"
     lines = ["## The learned reward, retrained from scratch", "",
              f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with the run's pi_k settings and seed "
-             f"{r.seed}, for {r.steps:,} interactions (or more, where a retrain with a larger budget was made before) (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}`; its "
-             f"folder is the run's `retrain-s{r.seed}`). Final: the mean of its last {LAST_EVALUATIONS} true-reward "
+             f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}`; its "
+             f"folder is the run's `retrain-s{r.seed}`; one made before with a larger budget counts at its own). Final: the mean of its last {LAST_EVALUATIONS} true-reward "
              f"evaluations; normalised, (R - R_random) / (R_expert - R_random), where the task's R_random is "
              f"known; the run's pi_k: its own final on the same scale. r_phi per step: on the retrain's latest "
              f"transitions / on the demonstrations; overrated: r_phi pays what the retrain found more than the "
