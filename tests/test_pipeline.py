@@ -17,10 +17,12 @@ from acganirl.adversarial.gan import GANConfig
 from acganirl.bc import BCConfig
 from acganirl.config import TrainConfig
 from acganirl.errors import UserError
+from acganirl.experts import EXPERT_RECIPES
 from acganirl.irl.reward import MaxEntReward
 from acganirl.pipeline import Pipeline, PipelineConfig, demo_split, resume_pipeline, run_pipeline
 from acganirl.presets import preset_config
-from acganirl.reward_export import LearnedRewardWrapper, load_reward, overrates, retrain, run_policy_config
+from acganirl.reward_export import (LearnedRewardWrapper, expert_learner_config, load_reward, overrates, retrain,
+                                     run_policy_config)
 from acganirl.rundir import RunDir
 from acganirl.shipped_data import DEFAULT_DATA_DIR
 
@@ -202,6 +204,15 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     generator, _ = retrain(tmp_path / "run", steps=200, seed=3, progress=False, learner="generator")
     assert generator.config.train_every == TINY.train_every and generator.config.noise_scale == TINY.noise_scale
     assert generator.run_dir.path.name == "retrain-generator-s3"
+    expert, _ = retrain(tmp_path / "run", steps=200, seed=3, progress=False, learner="expert")  # the expert recipe
+    recipe, cfg = EXPERT_RECIPES[expert.config.env_id], expert.config
+    assert (cfg.train_every, cfg.learning_starts, cfg.agent.td3, cfg.agent.actor_lr) == (
+        recipe.train_every, recipe.learning_starts, recipe.td3, recipe.lr)
+    assert cfg.policy_average is None and not cfg.normalize_obs and cfg.noise_scale != policy.noise_scale
+    assert (cfg.eval_every, cfg.eval_episodes) == (policy.eval_every, policy.eval_episodes)  # evaluated as pi_k is
+    assert expert.run_dir.path.name == "retrain-expert-s3"
+    with pytest.raises(UserError, match="^no expert recipe for Swimmer-v5: retrain with --learner policy or generator$"):
+        expert_learner_config(tmp_path / "run", "Swimmer-v5")
     bare = tmp_path / "reward.msgpack"  # a reward file alone has no run settings: DDPG's defaults
     bare.write_bytes((tmp_path / "run" / "reward.msgpack").read_bytes())
     assert run_policy_config(bare) is None

@@ -260,7 +260,7 @@ def reward(run_dir: Positional[Path], out: Path | None = None) -> None:
 
 
 def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progress: bool = True,
-            learner: Literal["policy", "generator"] = "policy") -> None:
+            learner: Literal["policy", "generator", "expert"] = "policy") -> None:
     """Train a fresh policy from scratch on the frozen learned reward of RUN_DIR (with the run's pi_k settings);
     report its true return, and its normalised return where the run's summary gives the expert's. A stopped
     retrain resumes from its folder (RUN_DIR/retrain-sSEED); a larger --steps extends a finished one.
@@ -270,8 +270,10 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
         steps: interactions of the new policy.
         seed: seed of the new policy (differs from the run's by default).
         progress: show a progress bar.
-        learner: whose settings the new policy takes: pi_k's (``policy``) or the AC generator's (``generator``,
-            the run's phase that learned from scratch; folder RUN_DIR/retrain-generator-sSEED).
+        learner: whose settings the new policy takes: pi_k's (``policy``), the AC generator's (``generator``,
+            the run's phase that learned from scratch; folder RUN_DIR/retrain-generator-sSEED), or the env's
+            expert recipe (``expert``, what learns the task from scratch on the true reward, evaluated as pi_k
+            is; folder RUN_DIR/retrain-expert-sSEED).
     """
     from acganirl.reward_export import retrain as run_retrain
 

@@ -119,6 +119,17 @@ def default_recipe(env_id: str, target: float | None) -> ExpertRecipe:
     return ExpertRecipe((ExpertLevel("", target, band=None),), 1_000_000)
 
 
+def recipe_train_config(recipe: ExpertRecipe, env_id: str, seed: int, total_steps: int,
+                        progress: bool = True) -> TrainConfig:
+    """The learner settings of an expert recipe: what trains an expert from scratch on the true reward (and
+    ``acganirl retrain --learner expert`` on a learned one)."""
+    return TrainConfig(
+        env_id=env_id, seed=seed, total_steps=total_steps,
+        agent=AgentConfig(td3=recipe.td3, actor_lr=recipe.lr, critic_lr=recipe.lr), learning_starts=recipe.learning_starts,
+        eval_every=recipe.eval_every, train_every=recipe.train_every, eval_episodes=5, progress=progress, normalize_obs=False,
+    )
+
+
 # --- recording ----------------------------------------------------------------------------------
 def record_demos(policy, env_id: str, n_episodes: int | None, seed: int, env=None,
                  seed_offset: int = DEMO_SEED_OFFSET, max_transitions: int | None = None) -> Demonstrations:
@@ -153,11 +164,7 @@ def train_expert(env_id: str, seed: int = 0, target: float | None = None, data_d
         if unknown:
             raise UserError(f"{env_id} has no expert level {unknown[0]!r}; its levels: {', '.join(known)}")
         recipe = dataclasses.replace(recipe, levels=tuple(lv for name, lv in known.items() if name in levels))
-    config = TrainConfig(
-        env_id=env_id, seed=seed, total_steps=max_steps or recipe.max_steps,
-        agent=AgentConfig(td3=recipe.td3, actor_lr=recipe.lr, critic_lr=recipe.lr), learning_starts=recipe.learning_starts,
-        eval_every=recipe.eval_every, train_every=recipe.train_every, eval_episodes=5, progress=progress, normalize_obs=False,
-    )
+    config = recipe_train_config(recipe, env_id, seed, max_steps or recipe.max_steps, progress)
     pending = list(recipe.levels)
     entries: list[dict] = []
     started = time.perf_counter()

@@ -115,8 +115,9 @@ def find_reward(run_dir: str | os.PathLike) -> Path:
     return path
 
 
-LEARNERS = ("policy", "generator")
-"""Whose settings a retrain takes: pi_k's (the IRL phase's learner) or the AC generator's."""
+LEARNERS = ("policy", "generator", "expert")
+"""Whose settings a retrain takes: pi_k's (the IRL phase's learner), the AC generator's, or the env's expert recipe
+(:func:`expert_learner_config`)."""
 
 
 def run_policy_config(run_dir: str | os.PathLike, learner: str = "policy") -> TrainConfig | None:
@@ -136,13 +137,29 @@ def run_policy_config(run_dir: str | os.PathLike, learner: str = "policy") -> Tr
         raise UserError(f"{path} has no readable {whose} settings ({type(exc).__name__}: {exc})") from None
 
 
+def expert_learner_config(run_dir: str | os.PathLike, env_id: str) -> TrainConfig:
+    """The learner that trains ``env_id``'s expert from scratch on the true reward (its recipe in
+    :data:`~acganirl.experts.EXPERT_RECIPES`), evaluated as the run evaluates pi_k (its ``eval_every`` and
+    ``eval_episodes``), so that its curve is read as the other retrains' are."""
+    from acganirl.experts import EXPERT_RECIPES, recipe_train_config
+
+    if env_id not in EXPERT_RECIPES:
+        raise UserError(f"no expert recipe for {env_id}: retrain with --learner policy or generator")
+    config = recipe_train_config(EXPERT_RECIPES[env_id], env_id, seed=0, total_steps=1)
+    policy = run_policy_config(run_dir, "policy")
+    if policy is not None:
+        config = config.replace(eval_every=policy.eval_every, eval_episodes=policy.eval_episodes)
+    return config
+
+
 def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.PathLike | None = None,
             config: TrainConfig | None = None, progress: bool = True, learner: str = "policy"):
     """A fresh policy on the frozen r_phi of ``run_dir``, evaluated on the true reward.
 
     Its settings are ``config``, else pi_k's in the run's ``config.json`` (the backbone, layout and
     policy average that learned on this reward during the run; ``learner="generator"``: the AC
-    generator's, the phase that learned from scratch), else DDPG's defaults with 2,000
+    generator's, the phase that learned from scratch; ``learner="expert"``: the env's expert recipe,
+    what learns the task from scratch on the true reward), else DDPG's defaults with 2,000
     random steps (a bare reward file). Nothing of the run's policy is copied: the actor and critic
     start from the new seed's initialisation. A retrain stopped before its budget resumes from its
     checkpoint in ``out`` (``steps`` above its budget extends it). When it ends, ``out/reward_check.json`` holds
@@ -151,6 +168,8 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     from acganirl.rl.learner import Learner
 
     reward = load_reward(find_reward(run_dir))
+    if config is None and learner == "expert":
+        config = expert_learner_config(run_dir, reward.env_id)
     base = config or run_policy_config(run_dir, learner) or TrainConfig(learning_starts=2_000)
     cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
     out = Path(out or Path(run_dir) / (f"retrain-s{seed}" if learner == "policy" else f"retrain-{learner}-s{seed}"))
