@@ -1,6 +1,7 @@
 """acganirl bench's retrain stage: each finished IRL run's reward retrained from scratch, reused, extended, reported."""
 
 import csv
+import dataclasses
 import json
 import math
 
@@ -93,7 +94,8 @@ def test_a_retrain_that_fails_is_recorded_in_its_folder_and_reported(tmp_path):
 
 
 @pytest.mark.parametrize("retrain, message", [
-    (5, "retrain must be a table with steps and an optional seed, algos, envs and settings"),
+    (5, "retrain must be a table with steps and an optional seed, learner, algos, envs and settings"),
+    ({"steps": 100, "learner": "sac"}, "retrain.learner must be one of policy, generator, expert, got 'sac'"),
     ({"steps": 100, "settings": ["4 episodes"]}, "retrain.settings: '4 episodes' is not one of the suite's settings"),
     ({"steps": 100, "envs": ["Hopper-v4"]}, "retrain.envs: 'Hopper-v4' is not one of the suite's envs"),
     ({"steps": 100, "algos": ["gan-irl"]}, "retrain.algos: 'gan-irl' is not one of the suite's algos (irl, bc)"),
@@ -116,10 +118,10 @@ def test_the_retrain_stage_reads_from_toml_and_round_trips_through_suite_json(tm
     suite = load_suite_file(path)
     assert suite.retrain == Retrain(steps=300_000, seed=1)
     assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite)))).retrain == suite.retrain
-    fields = {"steps": 10, "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"], "settings": ["default"]}
+    fields = {"steps": 10, "learner": "expert", "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"], "settings": ["default"]}
     wider = {**SUITE, "algos": ["ac-gan-irl", "irl"], "envs": ["Hopper-v5", "Walker2d-v5"]}
     only = suite_from_dict({**wider, "retrain": fields}).retrain
-    assert only == Retrain(10, 1, ("ac-gan-irl",), ("Hopper-v5",), ("default",))
+    assert only == Retrain(10, 1, "expert", ("ac-gan-irl",), ("Hopper-v5",), ("default",))
     assert only.applies_to("ac-gan-irl", "Hopper-v5", "default") and not only.applies_to("irl", "Hopper-v5", "default")
     assert not only.applies_to("ac-gan-irl", "Walker2d-v5", "default")
     assert not only.applies_to("ac-gan-irl", "Hopper-v5", "other")
@@ -162,6 +164,11 @@ def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episod
     assert picked == {("ac-gan-irl", env, "1 episode", seed) for env in ("Hopper-v5", "Walker2d-v5")
                       for seed in (0, 1, 2)}
     assert FEW_DEMO.retrain.steps == 300_000 and FEW_DEMO.retrain.seed == 1
+    assert {j.path.name for j in retrain_jobs(jobs, FEW_DEMO.retrain)} == {"retrain-s1"}
+    expert = dataclasses.replace(FEW_DEMO.retrain, learner="expert")  # the folder acganirl retrain --learner expert writes
+    (job,) = [j for j in retrain_jobs(jobs, expert) if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0]
+    assert job.path.name == "retrain-expert-s1" and job.config == {"retrain": {"steps": 300_000, "seed": 1,
+                                                                             "learner": "expert"}}
 
 
 def test_a_retrain_folder_without_a_checkpoint_is_started_again_unless_it_holds_a_finished_result(tmp_path):

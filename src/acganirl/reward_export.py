@@ -26,7 +26,7 @@ from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet, read_reward
 from acganirl.pairs import PairScaler
-from acganirl.run_files import CHECKPOINT, CONFIG, REWARD, REWARD_CHECK
+from acganirl.run_files import CHECKPOINT, CONFIG, RETRAIN_LEARNERS, REWARD, REWARD_CHECK, retrain_folder_name
 
 
 def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
@@ -115,7 +115,7 @@ def find_reward(run_dir: str | os.PathLike) -> Path:
     return path
 
 
-LEARNERS = ("policy", "generator", "expert")
+LEARNERS = RETRAIN_LEARNERS
 """Whose settings a retrain takes: pi_k's (the IRL phase's learner), the AC generator's, or the env's expert recipe
 (:func:`expert_learner_config`)."""
 
@@ -172,7 +172,7 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
         config = expert_learner_config(run_dir, reward.env_id)
     base = config or run_policy_config(run_dir, learner) or TrainConfig(learning_starts=2_000)
     cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
-    out = Path(out or Path(run_dir) / (f"retrain-s{seed}" if learner == "policy" else f"retrain-{learner}-s{seed}"))
+    out = Path(out or Path(run_dir) / retrain_folder_name(seed, learner))
     if (out / CHECKPOINT).is_file():  # a stopped retrain goes on from its checkpoint; a larger budget extends it
         fresh = Learner.resume(str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
         if fresh.config.seed != seed or fresh.config.env_id != reward.env_id:

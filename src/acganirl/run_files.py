@@ -59,6 +59,16 @@ GENERATOR_DIR = GENERATOR
 IRL_DIR = IRL_PHASE
 PROBE_DIR = "irl_probe"
 
+# --- a retrain's folder (acganirl retrain), inside its run's folder ----------------------------
+RETRAIN_LEARNERS = ("policy", "generator", "expert")
+"""Whose settings a retrain takes: pi_k's (the IRL phase's learner), the AC generator's, or the env's expert recipe."""
+
+
+def retrain_folder_name(seed: int, learner: str = "policy") -> str:
+    """``retrain-sSEED`` with pi_k's settings, else ``retrain-LEARNER-sSEED``."""
+    return f"retrain-s{seed}" if learner == "policy" else f"retrain-{learner}-s{seed}"
+
+
 # --- an expert run's folder (acganirl expert) adds --------------------------------------------
 EXPERT_LEVELS = "expert_levels.json"
 """The levels the run shipped, [[set name, target], ...]: a resumed run never ships them again."""

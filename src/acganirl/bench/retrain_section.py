@@ -21,12 +21,14 @@ import numpy as np
 from acganirl.algorithms import IRL_PHASE
 from acganirl.bench.normalised_section import LAST_EVALUATIONS, random_returns
 from acganirl.bench.records import Outcome, read_csv, write_csv
-from acganirl.bench.retrain_stage import RetrainJob
+from acganirl.bench.retrain_stage import RetrainJob, retrain_folder
 from acganirl.bench.suites import Suite
 from acganirl.normalise import normalised_return
 from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK
 from acganirl.tables import markdown_table
 
+WHOSE = {"policy": "the run's pi_k settings", "generator": "the run's AC generator settings",
+         "expert": "the env's expert recipe (what learns it from scratch on the true reward)"}
 FIELDS = ["env", "setting", "algo", "seed", "retrain_seed", "status", "error", "budget", "interactions", "final_return",
           "best_return", "final", "best", "run_final", "r_phi_retrain", "r_phi_demonstrations", "true_reward_retrain",
           "true_reward_demonstrations", "overrated", "wall_time_s", "retrain_dir"]
@@ -78,9 +80,10 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
                                             r.envs and f"envs {', '.join(r.envs)}",
                                             r.settings and f"settings {', '.join(r.settings)}") if x) + ")"
     lines = ["## The learned reward, retrained from scratch", "",
-             f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with the run's pi_k settings and seed "
-             f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}`; its "
-             f"folder is the run's `retrain-s{r.seed}`; one made before with a larger budget counts at its own). Final: the mean of its last {LAST_EVALUATIONS} true-reward "
+             f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with {WHOSE[r.learner]} and seed "
+             f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}"
+             f"{'' if r.learner == 'policy' else f' --learner {r.learner}'}`; its folder is the run's "
+             f"`{retrain_folder(Path('.'), r.seed, r.learner).name}`; one made before with a larger budget counts at its own). Final: the mean of its last {LAST_EVALUATIONS} true-reward "
              f"evaluations; normalised, (R - R_random) / (R_expert - R_random), where the task's R_random is "
              f"known; the run's pi_k: its own final on the same scale. r_phi per step: on the retrain's latest "
              f"transitions / on the demonstrations; overrated: r_phi pays what the retrain found more than the "

@@ -22,13 +22,13 @@ from acganirl.bench.jobs import Job, read_record
 from acganirl.bench.status import RunStatus
 from acganirl.bench.suites import Retrain
 from acganirl.errors import UserError
-from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT
+from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT, retrain_folder_name
 
 
 
-def retrain_folder(run_dir: Path, seed: int) -> Path:
-    """Where ``acganirl retrain RUN_DIR --seed SEED`` writes."""
-    return run_dir / f"retrain-s{seed}"
+def retrain_folder(run_dir: Path, seed: int, learner: str = "policy") -> Path:
+    """Where ``acganirl retrain RUN_DIR --seed SEED --learner LEARNER`` writes."""
+    return run_dir / retrain_folder_name(seed, learner)
 
 
 def retrain_status(path: Path, steps: int) -> RunStatus:
@@ -52,14 +52,16 @@ class RetrainJob(Job):
 
     steps: int = 0
     seed: int = 1
+    learner: str = "policy"
 
     @property
     def config(self) -> dict:
-        return {RETRAIN_TASK: {"steps": self.steps, "seed": self.seed}}
+        return {RETRAIN_TASK: {"steps": self.steps, "seed": self.seed, "learner": self.learner}}
 
     @property
     def label(self) -> str:
-        return f"retrain s{self.seed} of {self.specs[0].label}"
+        whose = "" if self.learner == "policy" else f" ({self.learner} settings)"
+        return f"retrain s{self.seed}{whose} of {self.specs[0].label}"
 
     @property
     def status(self) -> RunStatus:
@@ -73,9 +75,10 @@ def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
         specs = selected_specs(job, retrain)
         if job.status != "finished" or not specs:
             continue
-        path = retrain_folder(job.path, retrain.seed)
-        out.append(RetrainJob(f"{job.key}-retrain-s{retrain.seed}", path, specs,
-                              attempts=read_record(path).get("attempts", []), steps=retrain.steps, seed=retrain.seed))
+        path = retrain_folder(job.path, retrain.seed, retrain.learner)
+        out.append(RetrainJob(f"{job.key}-{path.name}", path, specs,
+                              attempts=read_record(path).get("attempts", []), steps=retrain.steps, seed=retrain.seed,
+                              learner=retrain.learner))
     return out
 
 
@@ -98,14 +101,15 @@ def selected_specs(job: Job, retrain: Retrain) -> list:
 
 
 def run_retrain(task: dict, path: Path) -> None:
-    """Run or resume the retrain ``task`` ({"steps", "seed"}) in ``path``, a run folder's retrain folder."""
+    """Run or resume the retrain ``task`` ({"steps", "seed", "learner"}) in ``path``, a run folder's retrain
+    folder."""
     from acganirl.reward_export import retrain
 
     run_dir = path.parent
     if not (run_dir / CONFIG).is_file():
         raise UserError(f"the retrain in {path} needs its run's folder {run_dir}, which this process cannot see")
     start_clean(path)
-    retrain(run_dir, task["steps"], task["seed"], out=path, progress=False)
+    retrain(run_dir, task["steps"], task["seed"], out=path, progress=False, learner=task.get("learner", "policy"))
 
 
 def start_clean(path: Path) -> None:

@@ -53,6 +53,7 @@ from pathlib import Path
 from acganirl.algorithms import ALGOS, GENERATOR_ALGOS, IRL_ALGOS
 from acganirl.errors import UserError
 from acganirl.presets import PRESETS
+from acganirl.run_files import RETRAIN_LEARNERS
 
 
 @dataclass(frozen=True)
@@ -71,11 +72,14 @@ class Setting:
 @dataclass(frozen=True)
 class Retrain:
     """``acganirl retrain`` of every finished run's learned reward, as a stage of the suite
-    (:mod:`acganirl.bench.retrain_stage`): a fresh policy with the run's pi_k settings and ``seed``, ``steps``
-    interactions on the frozen r_phi, in the run's folder ``retrain-sSEED``."""
+    (:mod:`acganirl.bench.retrain_stage`): a fresh policy with the run's pi_k settings (or ``learner``'s) and
+    ``seed``, ``steps`` interactions on the frozen r_phi, in the run's folder ``retrain-sSEED``."""
 
     steps: int
     seed: int = 1
+    learner: str = "policy"
+    """Whose settings the fresh policy takes (``acganirl retrain --learner``): pi_k's, the AC generator's or the
+    env's expert recipe; the folder is then ``retrain-LEARNER-sSEED``."""
     algos: tuple[str, ...] | None = None
     """Only the rewards of these algorithms (None: of every algorithm with a MaxEnt IRL phase)."""
     envs: tuple[str, ...] | None = None
@@ -277,7 +281,7 @@ def suite_to_dict(suite: Suite) -> dict:
 
 
 def _retrain_to_dict(retrain: Retrain) -> dict:
-    return {"steps": retrain.steps, "seed": retrain.seed,
+    return {"steps": retrain.steps, "seed": retrain.seed, **({"learner": retrain.learner} if retrain.learner != "policy" else {}),
             **{name: list(getattr(retrain, name)) for name in ("algos", "envs", "settings") if getattr(retrain, name)}}
 
 
@@ -311,11 +315,15 @@ def _retrain(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], s
     if value is None:
         return None
     if not isinstance(value, dict):
-        raise UserError(f"{where}: retrain must be a table with steps and an optional seed, algos, envs and settings")
-    unknown = set(value) - {"steps", "seed", "algos", "envs", "settings"}
+        raise UserError(f"{where}: retrain must be a table with steps and an optional seed, learner, algos, envs and "
+                        "settings")
+    unknown = set(value) - {"steps", "seed", "learner", "algos", "envs", "settings"}
     if unknown:
         raise UserError(f"{where}: retrain has unknown field(s) {', '.join(sorted(unknown))} "
-                        "(it has steps, seed, algos, envs and settings)")
+                        "(it has steps, seed, learner, algos, envs and settings)")
+    learner = value.get("learner", "policy")
+    if learner not in RETRAIN_LEARNERS:
+        raise UserError(f"{where}: retrain.learner must be one of {', '.join(RETRAIN_LEARNERS)}, got {learner!r}")
     steps, seed = value.get("steps"), value.get("seed", 1)
     if type(steps) is not int or steps <= 0:
         raise UserError(f"{where}: retrain.steps must be a positive integer, got {steps!r}")
@@ -326,7 +334,7 @@ def _retrain(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], s
         if algo not in IRL_ALGOS:
             raise UserError(f"{where}: retrain.algos: {algo} learns no reward to retrain; choose from "
                             f"{', '.join(a for a in IRL_ALGOS if a in suite_algos)}")
-    return Retrain(steps, seed, algos, _retrain_names(value, "envs", suite_envs, where),
+    return Retrain(steps, seed, learner, algos, _retrain_names(value, "envs", suite_envs, where),
                    _retrain_names(value, "settings", tuple(s.name for s in settings), where))
 
 
