@@ -44,9 +44,9 @@ def run_attempt(config: dict, run_dir: str, runner: str) -> dict:
         from acganirl.pipeline_config import PipelineConfig
 
         if RETRAIN_TASK in config:  # a suite's retrain stage (:mod:`.retrain_stage`)
-            from acganirl.bench.retrain_stage import checkpoint_interactions as retrain_interactions, run_retrain
+            from acganirl.bench.retrain_stage import run_retrain
 
-            record["resumed_from"] = retrain_interactions(path) or None
+            record["resumed_from"] = checkpoint_interactions(path, phases=("",)) or None
             run_retrain(config[RETRAIN_TASK], path)
         elif (path / CONFIG).is_file():
             record["resumed_from"] = checkpoint_interactions(path)
@@ -75,9 +75,10 @@ def peak_rss_mb() -> float:
     return peak / (1024 * 1024 if sys.platform == "darwin" else 1024)
 
 
-def checkpoint_interactions(path: Path) -> int:
-    """The run's counter at its latest checkpoint (of the IRL phase, else of the generator); 0 if none."""
-    for phase in (IRL_DIR, GENERATOR_DIR):
+def checkpoint_interactions(path: Path, phases: tuple[str, ...] = (IRL_DIR, GENERATOR_DIR)) -> int:
+    """The run's counter at its latest checkpoint (of the IRL phase, else of the generator; ``phases=("",)``: a
+    retrain's, in the folder itself); 0 if none."""
+    for phase in phases:
         checkpoint = path / phase / CHECKPOINT
         if checkpoint.is_file():
             try:

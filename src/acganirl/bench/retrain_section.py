@@ -21,10 +21,10 @@ import numpy as np
 from acganirl.algorithms import IRL_PHASE
 from acganirl.bench.normalised_section import LAST_EVALUATIONS, random_returns
 from acganirl.bench.records import Outcome, read_csv, write_csv
-from acganirl.bench.retrain_stage import RetrainJob, retrain_folder
+from acganirl.bench.retrain_stage import RetrainJob
 from acganirl.bench.suites import Suite
 from acganirl.normalise import normalised_return
-from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK
+from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK, retrain_folder_name
 from acganirl.tables import markdown_table
 
 WHOSE = {"policy": "the run's pi_k settings", "generator": "the run's AC generator settings",
@@ -83,8 +83,9 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
              f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with {WHOSE[r.learner]} and seed "
              f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}"
              f"{'' if r.learner == 'policy' else f' --learner {r.learner}'}`; its folder is the run's "
-             f"`{retrain_folder(Path('.'), r.seed, r.learner).name}`; one made before with a larger budget counts at its own). Final: the mean of its last {LAST_EVALUATIONS} true-reward "
-             f"evaluations; normalised, (R - R_random) / (R_expert - R_random), where the task's R_random is "
+             f"`{retrain_folder_name(r.seed, r.learner)}`; one made before with a larger budget counts at its own). "
+             f"Final: the mean of its last {LAST_EVALUATIONS} true-reward evaluations; normalised, "
+             f"(R - R_random) / (R_expert - R_random), where the task's R_random is "
              f"known; the run's pi_k: its own final on the same scale. r_phi per step: on the retrain's latest "
              f"transitions / on the demonstrations; overrated: r_phi pays what the retrain found more than the "
              f"demonstrations for less true reward. `retrains.csv` has every cell."]

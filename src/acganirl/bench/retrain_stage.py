@@ -1,9 +1,10 @@
 """A suite's retrain stage: each finished IRL run's learned reward, retrained from scratch.
 
 A suite with a ``retrain`` field (:class:`~acganirl.bench.suites.Retrain`) asks, after its runs, what
-``acganirl retrain`` asks of one run: does a fresh policy, with the run's pi_k settings and its own seed,
-learn the task on the frozen r_phi alone? Each finished run of an algorithm with a MaxEnt IRL phase gets
-a retrain job whose folder is the run's ``retrain-sSEED``, the folder ``acganirl retrain`` writes. Jobs
+``acganirl retrain`` asks of one run: does a fresh policy, with the run's pi_k settings (or the stage's
+``learner``'s) and its own seed, learn the task on the frozen r_phi alone? Each selected finished run of an
+algorithm with a MaxEnt IRL phase gets a retrain job whose folder is the one ``acganirl retrain`` writes
+(``retrain-sSEED``, or ``retrain-LEARNER-sSEED``). Jobs
 go through the suite's runner like runs: one attempt per fresh process, ``bench.json`` and
 ``error.json`` in the retrain's folder, a stopped retrain resumed from its checkpoint and a finished
 one of a smaller budget extended. A retrain reads its run's folder, so on Ray it needs a node that
@@ -23,7 +24,6 @@ from acganirl.bench.status import RunStatus
 from acganirl.bench.suites import Retrain
 from acganirl.errors import UserError
 from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT, retrain_folder_name
-
 
 
 def retrain_folder(run_dir: Path, seed: int, learner: str = "policy") -> Path:
@@ -69,7 +69,8 @@ class RetrainJob(Job):
 
 
 def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
-    """One retrain job per finished run of ``jobs`` that learns a reward (of ``retrain``'s algos and envs)."""
+    """One retrain job per finished run of ``jobs`` that learns a reward (of ``retrain``'s algos, envs and
+    settings)."""
     out = []
     for job in jobs:
         specs = selected_specs(job, retrain)
@@ -80,17 +81,6 @@ def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
                               attempts=read_record(path).get("attempts", []), steps=retrain.steps, seed=retrain.seed,
                               learner=retrain.learner))
     return out
-
-
-def checkpoint_interactions(path: Path) -> int:
-    """The interactions of the retrain's checkpoint in ``path``; 0 if it has none (a corrupt one fails the resume
-    itself, with its message)."""
-    import pickle
-
-    try:
-        return int(pickle.loads((path / CHECKPOINT).read_bytes())["interactions"])
-    except Exception:  # noqa: BLE001
-        return 0
 
 
 def selected_specs(job: Job, retrain: Retrain) -> list:

@@ -281,7 +281,8 @@ def suite_to_dict(suite: Suite) -> dict:
 
 
 def _retrain_to_dict(retrain: Retrain) -> dict:
-    return {"steps": retrain.steps, "seed": retrain.seed, **({"learner": retrain.learner} if retrain.learner != "policy" else {}),
+    learner = {"learner": retrain.learner} if retrain.learner != "policy" else {}
+    return {"steps": retrain.steps, "seed": retrain.seed, **learner,
             **{name: list(getattr(retrain, name)) for name in ("algos", "envs", "settings") if getattr(retrain, name)}}
 
 
