@@ -2,6 +2,7 @@
 
 import csv
 import dataclasses
+import hashlib
 import json
 import math
 
@@ -194,3 +195,35 @@ def test_a_retrain_folder_without_a_checkpoint_is_started_again_unless_it_holds_
     assert "\n" not in str(info.value) and (committed / "metrics.csv").is_file() and (committed / "result.json").is_file()
     with pytest.raises(UserError, match="needs its run's folder"):  # a Ray node that does not see the store
         run_retrain({"steps": 4000, "seed": 1}, tmp_path / "elsewhere" / "retrain-s1")
+
+
+def test_a_retrain_of_a_reward_file_since_replaced_is_not_finished_and_cannot_go_on(tmp_path):
+    """A retrain records the SHA-256 of the reward file it trains on; once its run's reward file differs, the stage
+    does not reuse it and its attempt stops with one line, its files kept. A retrain that recorded none is taken
+    as trained on the run's file."""
+    from acganirl.bench.retrain_stage import run_retrain
+    from acganirl.retrain_record import record_reward, reward_changed, reward_digest
+
+    run = tmp_path / "run"
+    folder = run / "retrain-s1"
+    folder.mkdir(parents=True)
+    (run / "config.json").write_text("{}")
+    (run / "reward.msgpack").write_bytes(b"r_phi, first")
+    (folder / "config.json").write_text("{}")
+    (folder / "metrics.csv").write_text("interactions,eval_return_mean\n2000,10.0\n")
+    (folder / "result.json").write_text(json.dumps({"budget": 2000}))
+    assert retrain_status(folder, 2000) == "finished" and not reward_changed(folder)  # no record: taken as is
+    record_reward(folder, run / "reward.msgpack", reward_digest(run / "reward.msgpack"))
+    assert json.loads((folder / "reward_from.json").read_text())["sha256"] == \
+        hashlib.sha256(b"r_phi, first").hexdigest()
+    assert retrain_status(folder, 2000) == "finished"
+
+    (run / "reward.msgpack").write_bytes(b"r_phi, second")
+    assert reward_changed(folder) and retrain_status(folder, 2000) == "resumable"
+    with pytest.raises(UserError, match="was trained on another reward file than .*reward.msgpack holds now") as info:
+        run_retrain({"steps": 2000, "seed": 1}, folder)
+    assert "\n" not in str(info.value) and (folder / "result.json").is_file() and (folder / "metrics.csv").is_file()
+
+    (folder / "reward_from.json").write_text("{not json")
+    with pytest.raises(UserError, match="reward_from.json is not readable"):
+        run_retrain({"steps": 2000, "seed": 1}, folder)

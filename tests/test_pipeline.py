@@ -2,6 +2,7 @@
 
 import csv
 import dataclasses
+import hashlib
 import json
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import gymnasium as gym
 import jax
 import numpy as np
 import pytest
+from flax import serialization
 from conftest import without_wall_times
 
 from acganirl.adversarial.gan import GANConfig
@@ -195,6 +197,8 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     assert check["retrain_latest"]["r_phi"] == pytest.approx(float(reward(latest["obs"], latest["actions"]).mean()), rel=1e-5)
     assert check["retrain_latest"]["true_reward"] == pytest.approx(float(latest["rewards"].mean()), rel=1e-6)
     assert check["demonstrations"]["r_phi"] == pytest.approx(float(reward(demos.obs, demos.actions).mean()), rel=1e-5)
+    recorded = json.loads((tmp_path / "run" / "retrain-s3" / "reward_from.json").read_text())
+    assert recorded["sha256"] == hashlib.sha256((tmp_path / "run" / "reward.msgpack").read_bytes()).hexdigest()
     longer, result = retrain(tmp_path / "run", steps=600, seed=3, progress=False)  # resumes and extends
     assert (longer.config.total_steps, result.interactions) == (600, 600)
     assert [row["interactions"] for row in longer.evaluations[:len(learner.evaluations)]] == \
@@ -392,6 +396,11 @@ def test_warm_start_replay_continues_the_generators_data_and_resumes_bit_for_bit
 
 def test_overrated_means_more_r_phi_for_less_true_reward_than_the_demonstrations():
     demos = {"r_phi": 5.39, "true_reward": 3.98}
+    payload = serialization.msgpack_restore((tmp_path / "run" / "reward.msgpack").read_bytes())
+    payload["params"] = jax.tree.map(lambda x: x + 1.0, payload["params"])  # the run's reward replaced in place
+    (tmp_path / "run" / "reward.msgpack").write_bytes(serialization.msgpack_serialize(payload))
+    with pytest.raises(UserError, match="retrain-s3 was trained on another reward file than .* holds now"):
+        retrain(tmp_path / "run", steps=800, seed=3, progress=False)
     assert overrates(demos, {"r_phi": 6.65, "true_reward": 0.99})  # Walker2d-v5's crouch
     assert not overrates(demos, {"r_phi": 4.08, "true_reward": 3.66})  # paid less than the demonstrations
     assert not overrates(demos, {"r_phi": 6.65, "true_reward": 4.50})  # paid more, and worth more

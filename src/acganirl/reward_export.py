@@ -26,6 +26,7 @@ from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet, read_reward
 from acganirl.pairs import PairScaler
+from acganirl.retrain_record import record_reward, require_same_reward, reward_digest
 from acganirl.run_files import CHECKPOINT, CONFIG, RETRAIN_LEARNERS, REWARD, REWARD_CHECK, retrain_folder_name
 
 
@@ -162,18 +163,22 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     what learns the task from scratch on the true reward), else DDPG's defaults with 2,000
     random steps (a bare reward file). Nothing of the run's policy is copied: the actor and critic
     start from the new seed's initialisation. A retrain stopped before its budget resumes from its
-    checkpoint in ``out`` (``steps`` above its budget extends it). When it ends, ``out/reward_check.json`` holds
+    checkpoint in ``out`` (``steps`` above its budget extends it), unless the reward file changed since it
+    started (:mod:`acganirl.retrain_record`). When it ends, ``out/reward_check.json`` holds
     :func:`reward_check` of its replay (where the run folder has its demonstrations).
     """
     from acganirl.rl.learner import Learner
 
-    reward = load_reward(find_reward(run_dir))
+    reward_path = find_reward(run_dir)
+    reward = load_reward(reward_path)
+    digest = reward_digest(reward_path)
     if config is None and learner == "expert":
         config = expert_learner_config(run_dir, reward.env_id)
     base = config or run_policy_config(run_dir, learner) or TrainConfig(learning_starts=2_000)
     cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
     out = Path(out or Path(run_dir) / retrain_folder_name(seed, learner))
     if (out / CHECKPOINT).is_file():  # a stopped retrain goes on from its checkpoint; a larger budget extends it
+        require_same_reward(out, reward_path, digest)
         fresh = Learner.resume(str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
         if fresh.config.seed != seed or fresh.config.env_id != reward.env_id:
             raise UserError(f"{out} is a retrain of {fresh.config.env_id} with seed {fresh.config.seed}, "
@@ -181,6 +186,7 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
         fresh.extend(max(steps, fresh.config.total_steps))
     else:
         fresh = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
+        record_reward(out, reward_path, digest)
     result = fresh.run()
     try:
         check = reward_check(run_dir, reward, fresh.buffer, fresh.config.learning_starts)

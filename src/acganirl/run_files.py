@@ -6,6 +6,7 @@ phase of a pipeline run)::
     config.json  provenance.json  metrics.csv  episodes.csv  losses.csv  tb/  checkpoint.pkl  result.json
     profile.json (where the wall time went, :mod:`acganirl.rl.profile`)
     reward_check.json (a retrain's folder: what r_phi pays its latest transitions and the demonstrations)
+    reward_from.json  (a retrain's folder: the SHA-256 of the reward file it trains on)
 
 A pipeline run's folder (:mod:`acganirl.pipeline`) adds::
 
@@ -42,6 +43,7 @@ CHECKPOINT = "checkpoint.pkl"
 RESULT = "result.json"
 PROFILE = "profile.json"
 REWARD_CHECK = "reward_check.json"
+REWARD_FROM = "reward_from.json"
 
 # --- a pipeline run's folder -------------------------------------------------------------------
 SPLIT = "split.json"

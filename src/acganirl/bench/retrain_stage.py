@@ -23,7 +23,8 @@ from acganirl.bench.jobs import Job, read_record
 from acganirl.bench.status import RunStatus
 from acganirl.bench.suites import Retrain
 from acganirl.errors import UserError
-from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT, retrain_folder_name
+from acganirl.retrain_record import require_same_reward, reward_changed
+from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT, REWARD, retrain_folder_name
 
 
 def retrain_folder(run_dir: Path, seed: int, learner: str = "policy") -> Path:
@@ -32,10 +33,11 @@ def retrain_folder(run_dir: Path, seed: int, learner: str = "policy") -> Path:
 
 
 def retrain_status(path: Path, steps: int) -> RunStatus:
-    """``finished``: its ``result.json`` has a budget of at least ``steps``; ``failed``: its last attempt
-    failed; ``resumable``: a retrain was started (or finished on a smaller budget, which is extended)."""
+    """``finished``: its ``result.json`` has a budget of at least ``steps`` and its run's reward file is the one
+    it was trained on; ``failed``: its last attempt failed; ``resumable``: a retrain was started (or finished on a
+    smaller budget, which is extended, or on a reward file since replaced, which ``acganirl retrain`` refuses)."""
     result = path / RESULT
-    if result.is_file() and (path / METRICS).is_file():
+    if result.is_file() and (path / METRICS).is_file() and not reward_changed(path):
         try:
             if json.loads(result.read_text())["budget"] >= steps:
                 return "finished"
@@ -98,6 +100,8 @@ def run_retrain(task: dict, path: Path) -> None:
     run_dir = path.parent
     if not (run_dir / CONFIG).is_file():
         raise UserError(f"the retrain in {path} needs its run's folder {run_dir}, which this process cannot see")
+    if (run_dir / REWARD).is_file():
+        require_same_reward(path, run_dir / REWARD)
     start_clean(path)
     retrain(run_dir, task["steps"], task["seed"], out=path, progress=False, learner=task.get("learner", "policy"))
 
