@@ -141,3 +141,24 @@ def test_the_profile_accounts_for_the_run_and_survives_a_resume(tmp_path):
     assert report["seconds"]["policy_update"] > 0 and report["seconds"]["env"] > 0  # 4 update calls, 600 steps
     resumed = Learner.resume(str(tmp_path / "run"))
     assert resumed.profile.seconds["policy_update"] == pytest.approx(report["seconds"]["policy_update"])
+
+
+def test_a_demo_share_fills_that_part_of_every_batch_with_demonstration_transitions():
+    """demo_share 0.25 of a batch of 16: the first 4 pairs of every batch are demonstrations, the rest replay."""
+    from acganirl.rl.buffer import ReplayBuffer
+
+    n = 50
+    demos = ReplayBuffer.of_transitions(np.full((n, 3), 7.0), np.full((n, 1), 0.5), np.arange(n, dtype=np.float32),
+                                        np.full((n, 3), 8.0), np.zeros(n))
+    learner = Learner(TrainConfig(env_id="Pendulum-v1", seed=0, demo_share=0.25, **TINY), demonstrations=demos)
+    for _ in range(30):
+        learner.step()
+    batch = learner.sample_batch(100)
+    assert batch["obs"].shape == (100, 1, 16, 3)
+    assert np.all(batch["obs"][:, :, :4] == 7.0) and np.all(batch["next_obs"][:, :, :4] == 8.0)
+    assert np.all(batch["actions"][:, :, :4] == 0.5) and np.all(np.abs(batch["obs"][:, :, 4:, 0]) <= 1.0)  # cos(theta)
+    assert len(np.unique(batch["rewards"][:, :, :4])) > 10  # sampled across the demonstrations, not one of them
+    with pytest.raises(UserError, match="demo_share 0.25 needs demonstration transitions"):
+        Learner(TrainConfig(env_id="Pendulum-v1", demo_share=0.25, **TINY))
+    with pytest.raises(UserError, match=r"demo_share must be in \[0, 1\), got 1"):
+        Learner(TrainConfig(env_id="Pendulum-v1", demo_share=1.0, **TINY), demonstrations=demos)

@@ -215,6 +215,11 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     assert cfg.policy_average is None and not cfg.normalize_obs and cfg.noise_scale != policy.noise_scale
     assert (cfg.eval_every, cfg.eval_episodes) == (policy.eval_every, policy.eval_episodes)  # evaluated as pi_k is
     assert expert.run_dir.path.name == "retrain-expert-s3"
+    mixed, _ = retrain(tmp_path / "run", steps=400, seed=3, progress=False, learner="expert", demo_share=0.5)
+    assert mixed.run_dir.path.name == "retrain-expert-demos0.5-s3" and mixed.config.demo_share == 0.5
+    assert mixed.demonstrations.size == len(demos.obs) and np.array_equal(mixed.demonstrations.obs, demos.obs)
+    resumed, _ = retrain(tmp_path / "run", steps=600, seed=3, progress=False, learner="expert", demo_share=0.5)
+    assert resumed.demonstrations.size == len(demos.obs) and resumed.config.total_steps == 600
     with pytest.raises(UserError, match="^no expert recipe for Swimmer-v5: retrain with --learner policy or generator$"):
         expert_learner_config(tmp_path / "run", "Swimmer-v5")
     bare = tmp_path / "reward.msgpack"  # a reward file alone has no run settings: DDPG's defaults

@@ -260,7 +260,7 @@ def reward(run_dir: Positional[Path], out: Path | None = None) -> None:
 
 
 def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progress: bool = True,
-            learner: Literal["policy", "generator", "expert"] = "policy") -> None:
+            learner: Literal["policy", "generator", "expert"] = "policy", demo_share: float = 0.0) -> None:
     """Train a fresh policy from scratch on the frozen learned reward of RUN_DIR (with the run's pi_k settings);
     report its true return, and its normalised return where the run's summary gives the expert's. A stopped
     retrain resumes from its folder (RUN_DIR/retrain-sSEED); a larger --steps extends a finished one.
@@ -274,10 +274,13 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
             the run's phase that learned from scratch; folder RUN_DIR/retrain-generator-sSEED), or the env's
             expert recipe (``expert``, what learns the task from scratch on the true reward, evaluated as pi_k
             is; folder RUN_DIR/retrain-expert-sSEED).
+        demo_share: the share of every policy batch drawn from the run's training demonstrations, paid by the
+            learned reward (0.5: RLPD's symmetric sampling; folder RUN_DIR/retrain-[LEARNER-]demosSHARE-sSEED).
+            The policy starts fresh and acts by itself; 0 trains on its own replay alone.
     """
     from acganirl.reward_export import retrain as run_retrain
 
-    trained, result = run_retrain(run_dir, steps, seed, progress=progress, learner=learner)
+    trained, result = run_retrain(run_dir, steps, seed, progress=progress, learner=learner, demo_share=demo_share)
     print(f"retrained on the learned reward of {run_dir}: true-reward return final {result.final_eval_return:.1f}, "
           f"best {result.best_eval_return:.1f} after {result.interactions} interactions; run directory {trained.run_dir.path}")
     check_file = trained.run_dir.path / REWARD_CHECK

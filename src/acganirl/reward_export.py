@@ -154,7 +154,8 @@ def expert_learner_config(run_dir: str | os.PathLike, env_id: str) -> TrainConfi
 
 
 def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.PathLike | None = None,
-            config: TrainConfig | None = None, progress: bool = True, learner: str = "policy"):
+            config: TrainConfig | None = None, progress: bool = True, learner: str = "policy",
+            demo_share: float = 0.0):
     """A fresh policy on the frozen r_phi of ``run_dir``, evaluated on the true reward.
 
     Its settings are ``config``, else pi_k's in the run's ``config.json`` (the backbone, layout and
@@ -164,7 +165,8 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     random steps (a bare reward file). Nothing of the run's policy is copied: the actor and critic
     start from the new seed's initialisation. A retrain stopped before its budget resumes from its
     checkpoint in ``out`` (``steps`` above its budget extends it), unless the reward file changed since it
-    started (:mod:`acganirl.retrain_record`). When it ends, ``out/reward_check.json`` holds
+    started (:mod:`acganirl.retrain_record`). With ``demo_share``, that share of every policy batch comes from the
+    run's training demonstrations, paid by r_phi (``TrainConfig.demo_share``). When it ends, ``out/reward_check.json`` holds
     :func:`reward_check` of its replay (where the run folder has its demonstrations).
     """
     from acganirl.rl.learner import Learner
@@ -175,17 +177,20 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     if config is None and learner == "expert":
         config = expert_learner_config(run_dir, reward.env_id)
     base = config or run_policy_config(run_dir, learner) or TrainConfig(learning_starts=2_000)
-    cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress)
-    out = Path(out or Path(run_dir) / retrain_folder_name(seed, learner))
+    cfg = base.replace(env_id=reward.env_id, seed=seed, total_steps=steps, progress=progress, demo_share=demo_share)
+    out = Path(out or Path(run_dir) / retrain_folder_name(seed, learner, demo_share))
+    demonstrations = training_transitions(run_dir) if demo_share else None
     if (out / CHECKPOINT).is_file():  # a stopped retrain goes on from its checkpoint; a larger budget extends it
         require_same_reward(out, reward_path, digest)
-        fresh = Learner.resume(str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
+        fresh = Learner.resume(str(out), reward_fn=reward.reward_fn, reward_params=reward.params,
+                               demonstrations=demonstrations)
         if fresh.config.seed != seed or fresh.config.env_id != reward.env_id:
             raise UserError(f"{out} is a retrain of {fresh.config.env_id} with seed {fresh.config.seed}, "
                             f"not {reward.env_id} with seed {seed}: choose another --out")
         fresh.extend(max(steps, fresh.config.total_steps))
     else:
-        fresh = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params)
+        fresh = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params,
+                        demonstrations=demonstrations)
         record_reward(out, reward_path, digest)
     result = fresh.run()
     try:
@@ -195,6 +200,18 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     if check is not None:
         write_reward_check(out, check)
     return fresh, result
+
+
+def training_transitions(run_dir: str | os.PathLike):
+    """The run's training demonstrations as a replay buffer (a retrain's ``demo_share``)."""
+    from acganirl.pipeline_config import demo_split, read_pipeline_config
+    from acganirl.rl.buffer import ReplayBuffer
+    from acganirl.rundir import RunDir
+
+    if not (Path(run_dir) / CONFIG).is_file():
+        raise UserError(f"a retrain with a demonstration share needs the run folder's config.json: {run_dir} has none")
+    demos, _, _ = demo_split(read_pipeline_config(RunDir.open_existing(run_dir)))
+    return ReplayBuffer.of_transitions(demos.obs, demos.actions, demos.rewards, demos.next_obs, demos.terminated)
 
 
 CHECK_TRANSITIONS = 50_000

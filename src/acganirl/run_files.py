@@ -66,9 +66,11 @@ RETRAIN_LEARNERS = ("policy", "generator", "expert")
 """Whose settings a retrain takes: pi_k's (the IRL phase's learner), the AC generator's, or the env's expert recipe."""
 
 
-def retrain_folder_name(seed: int, learner: str = "policy") -> str:
-    """``retrain-sSEED`` with pi_k's settings, else ``retrain-LEARNER-sSEED``."""
-    return f"retrain-s{seed}" if learner == "policy" else f"retrain-{learner}-s{seed}"
+def retrain_folder_name(seed: int, learner: str = "policy", demo_share: float = 0.0) -> str:
+    """``retrain-sSEED`` with pi_k's settings, else ``retrain-LEARNER-sSEED``; ``-demosSHARE`` before the seed
+    where a share of every batch comes from the demonstrations (``retrain-expert-demos0.5-s1``)."""
+    parts = ["retrain"] + ([learner] if learner != "policy" else []) + ([f"demos{demo_share:g}"] if demo_share else [])
+    return "-".join(parts + [f"s{seed}"])
 
 
 # --- an expert run's folder (acganirl expert) adds --------------------------------------------

@@ -40,6 +40,15 @@ class ReplayBuffer:
         self.cursor = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
+    @classmethod
+    def of_transitions(cls, obs, actions, rewards, next_obs, terminated) -> "ReplayBuffer":
+        """A full buffer holding these transitions (behaviour log-densities 0: not a policy's)."""
+        buffer = cls(len(obs), np.shape(obs)[1], np.shape(actions)[1])
+        buffer.obs[:], buffer.actions[:], buffer.rewards[:] = obs, actions, rewards
+        buffer.next_obs[:], buffer.terminated[:] = next_obs, terminated
+        buffer.size = len(obs)
+        return buffer
+
     def sample_indices(self, rng: np.random.Generator, shape) -> np.ndarray:
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")

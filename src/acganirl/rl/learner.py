@@ -95,6 +95,8 @@ def check_config(config: TrainConfig) -> None:
         raise UserError(f"train_every * updates_per_step = {n:g} must be a whole multiple of policy_delay = {every}")
     if config.policy_average is not None and not 0 < config.policy_average <= 1:
         raise UserError(f"policy_average must be in (0, 1], got {config.policy_average}")
+    if not 0 <= config.demo_share < 1:
+        raise UserError(f"demo_share must be in [0, 1), got {config.demo_share}")
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -138,9 +140,12 @@ class Learner:
         counter: InteractionCounter | None = None,
         on_evaluation: Callable[["Learner", dict], bool] | None = None,
         overwrite: bool = False,
+        demonstrations: ReplayBuffer | None = None,
         _resume: bool = False,
     ):
         check_config(config)
+        if config.demo_share > 0 and (demonstrations is None or demonstrations.size == 0):
+            raise UserError(f"demo_share {config.demo_share:g} needs demonstration transitions to sample from")
         self.config = config
         self.counter = counter or InteractionCounter()
         source = env if env is not None else config.env_id
@@ -156,6 +161,7 @@ class Learner:
         self.reward_params = reward_params
         self.on_evaluation = on_evaluation
         self.buffer = ReplayBuffer(min(config.buffer_size, config.total_steps), obs_dim, act_dim)
+        self.demonstrations = demonstrations if config.demo_share > 0 else None
         self.normalizer = RunningNormalizer(obs_dim, config.normalize_obs)
         self.noise = make_noise(config.noise, self.agent.half_range, config.noise_scale, config.ou_theta)
         self.rng = np.random.default_rng(config.seed)
@@ -347,7 +353,7 @@ class Learner:
                 reward_metrics = self.reward_learner.update(self.buffer, self.behaviour_log_prob)
             self.reward_params = self.reward_learner.params
         with self.profile.time("buffer"):
-            batch = self.buffer.sample(self.rng, self.agent.batch_shape(n_critic_steps))
+            batch = self.sample_batch(n_critic_steps)
         with self.profile.time("policy_update"):
             self.state, metrics = self.agent.update(self.state, batch, self.normalizer.stats(), self.reward_params)
             metrics = {k: float(v) for k, v in jax.device_get(metrics).items()}
@@ -364,6 +370,19 @@ class Learner:
             self.actor_average = blend_average(self.state.actor_params, self.actor_average, rate)
         self._host_actor = self._online_actor = None
         return metrics
+
+    def sample_batch(self, n_critic_steps: int) -> dict[str, np.ndarray]:
+        """The pre-sampled batches of one update call: from the replay, with the first ``demo_share`` of every
+        batch's pairs from the demonstrations."""
+        shape = self.agent.batch_shape(n_critic_steps)
+        batch = self.buffer.sample(self.rng, shape)
+        if self.demonstrations is not None:
+            k = int(round(self.config.demo_share * shape[-1]))
+            demos = self.demonstrations.sample(self.rng, (*shape[:-1], k))
+            first_k = (slice(None),) * (len(shape) - 1) + (slice(0, k),)  # the batch axis, before any field's own
+            for name, values in demos.items():
+                batch[name][first_k] = values
+        return batch
 
     def warm_up_critic(self, n_steps: int, buffer: ReplayBuffer | None = None, chunk: int = 1_000) -> dict:
         """``n_steps`` critic-only gradient steps on ``buffer`` (default: this learner's replay), relabelled with
