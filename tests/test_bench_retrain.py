@@ -95,7 +95,7 @@ def test_a_retrain_that_fails_is_recorded_in_its_folder_and_reported(tmp_path):
 
 
 @pytest.mark.parametrize("retrain, message", [
-    (5, "retrain must be a table with steps and an optional seed, learner, algos, envs and settings"),
+    (5, "retrain must be a table with steps and an optional seed, learner, demo_share, algos, envs and settings"),
     ({"steps": 100, "learner": "sac"}, "retrain.learner must be one of policy, generator, expert, got 'sac'"),
     ({"steps": 100, "settings": ["4 episodes"]}, "retrain.settings: '4 episodes' is not one of the suite's settings"),
     ({"steps": 100, "envs": ["Hopper-v4"]}, "retrain.envs: 'Hopper-v4' is not one of the suite's envs"),
@@ -106,6 +106,8 @@ def test_a_retrain_that_fails_is_recorded_in_its_folder_and_reported(tmp_path):
     ({"steps": 0}, "retrain.steps must be a positive integer, got 0"),
     ({"steps": 100, "seed": -1}, "retrain.seed must be a non-negative integer, got -1"),
     ({"steps": 100, "lr": 1e-3}, "retrain has unknown field(s) lr"),
+    ({"steps": 100, "demo_share": 1.0}, "retrain.demo_share must be a number in [0, 1), got 1.0"),
+    ({"steps": 100, "demo_share": "half"}, "retrain.demo_share must be a number in [0, 1), got 'half'"),
 ])
 def test_a_malformed_retrain_stage_is_one_line(retrain, message):
     with pytest.raises(UserError, match="^[^\n]*$") as info:
@@ -129,6 +131,9 @@ def test_the_retrain_stage_reads_from_toml_and_round_trips_through_suite_json(tm
     assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite_from_dict({**wider, "retrain": fields}))))
                            ).retrain == only
     assert "retrain" not in suite_to_dict(suite_from_dict({**SUITE, "retrain": None}))
+    mixed = suite_from_dict({**wider, "retrain": {**fields, "demo_share": 0.5}}).retrain
+    assert mixed.demo_share == 0.5 and suite_from_dict(json.loads(json.dumps(suite_to_dict(
+        suite_from_dict({**wider, "retrain": {**fields, "demo_share": 0.5}}))))).retrain == mixed
 
 
 def test_a_retrain_folders_status_follows_its_files(tmp_path):
@@ -170,6 +175,10 @@ def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episod
     (job,) = [j for j in retrain_jobs(jobs, expert) if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0]
     assert job.path.name == "retrain-expert-s1" and job.config == {"retrain": {"steps": 300_000, "seed": 1,
                                                                              "learner": "expert"}}
+    mixed = dataclasses.replace(expert, demo_share=0.5)  # acganirl retrain --learner expert --demo-share 0.5
+    (job,) = [j for j in retrain_jobs(jobs, mixed) if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0]
+    assert job.path.name == "retrain-expert-demos0.5-s1" and job.config["retrain"]["demo_share"] == 0.5
+    assert job.label.startswith("retrain s1 (expert settings, 0.5 of each batch from the demonstrations) of ")
 
 
 def test_a_retrain_folder_without_a_checkpoint_is_started_again_unless_it_holds_a_finished_result(tmp_path):

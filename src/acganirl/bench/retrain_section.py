@@ -79,11 +79,14 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
         which = " (" + "; ".join(x for x in (r.algos and f"algorithms {', '.join(r.algos)}",
                                             r.envs and f"envs {', '.join(r.envs)}",
                                             r.settings and f"settings {', '.join(r.settings)}") if x) + ")"
+    share_flag = f" --demo-share {r.demo_share:g}" if r.demo_share else ""
+    share_words = f", {r.demo_share:g} of every policy batch from the run's training demonstrations" if r.demo_share else ""
     lines = ["## The learned reward, retrained from scratch", "",
              f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with {WHOSE[r.learner]} and seed "
              f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}"
-             f"{'' if r.learner == 'policy' else f' --learner {r.learner}'}`; its folder is the run's "
-             f"`{retrain_folder_name(r.seed, r.learner)}`; one made before with a larger budget counts at its own). "
+             f"{'' if r.learner == 'policy' else f' --learner {r.learner}'}{share_flag}`{share_words}"
+             f"; its folder is the run's `{retrain_folder_name(r.seed, r.learner, r.demo_share)}`; one made before with a "
+             f"larger budget counts at its own). "
              f"Final: the mean of its last {LAST_EVALUATIONS} true-reward evaluations; normalised, "
              f"(R - R_random) / (R_expert - R_random), where the task's R_random is "
              f"known; the run's pi_k: its own final on the same scale. r_phi per step: on the retrain's latest "

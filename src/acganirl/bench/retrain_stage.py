@@ -27,9 +27,9 @@ from acganirl.retrain_record import require_same_reward, reward_changed
 from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT, REWARD, retrain_folder_name
 
 
-def retrain_folder(run_dir: Path, seed: int, learner: str = "policy") -> Path:
-    """Where ``acganirl retrain RUN_DIR --seed SEED --learner LEARNER`` writes."""
-    return run_dir / retrain_folder_name(seed, learner)
+def retrain_folder(run_dir: Path, seed: int, learner: str = "policy", demo_share: float = 0.0) -> Path:
+    """Where ``acganirl retrain RUN_DIR --seed SEED --learner LEARNER --demo-share SHARE`` writes."""
+    return run_dir / retrain_folder_name(seed, learner, demo_share)
 
 
 def retrain_status(path: Path, steps: int) -> RunStatus:
@@ -55,15 +55,19 @@ class RetrainJob(Job):
     steps: int = 0
     seed: int = 1
     learner: str = "policy"
+    demo_share: float = 0.0
 
     @property
     def config(self) -> dict:
-        return {RETRAIN_TASK: {"steps": self.steps, "seed": self.seed, "learner": self.learner}}
+        share = {"demo_share": self.demo_share} if self.demo_share else {}
+        return {RETRAIN_TASK: {"steps": self.steps, "seed": self.seed, "learner": self.learner, **share}}
 
     @property
     def label(self) -> str:
-        whose = "" if self.learner == "policy" else f" ({self.learner} settings)"
-        return f"retrain s{self.seed}{whose} of {self.specs[0].label}"
+        how = ([] if self.learner == "policy" else [f"{self.learner} settings"]) + \
+            ([f"{self.demo_share:g} of each batch from the demonstrations"] if self.demo_share else [])
+        how = f" ({', '.join(how)})" if how else ""
+        return f"retrain s{self.seed}{how} of {self.specs[0].label}"
 
     @property
     def status(self) -> RunStatus:
@@ -78,10 +82,10 @@ def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
         specs = selected_specs(job, retrain)
         if job.status != "finished" or not specs:
             continue
-        path = retrain_folder(job.path, retrain.seed, retrain.learner)
+        path = retrain_folder(job.path, retrain.seed, retrain.learner, retrain.demo_share)
         out.append(RetrainJob(f"{job.key}-{path.name}", path, specs,
                               attempts=read_record(path).get("attempts", []), steps=retrain.steps, seed=retrain.seed,
-                              learner=retrain.learner))
+                              learner=retrain.learner, demo_share=retrain.demo_share))
     return out
 
 
@@ -93,8 +97,8 @@ def selected_specs(job: Job, retrain: Retrain) -> list:
 
 
 def run_retrain(task: dict, path: Path) -> None:
-    """Run or resume the retrain ``task`` ({"steps", "seed", "learner"}) in ``path``, a run folder's retrain
-    folder."""
+    """Run or resume the retrain ``task`` ({"steps", "seed", "learner", "demo_share"}) in ``path``, a run folder's
+    retrain folder."""
     from acganirl.reward_export import retrain
 
     run_dir = path.parent
@@ -103,7 +107,8 @@ def run_retrain(task: dict, path: Path) -> None:
     if (run_dir / REWARD).is_file():
         require_same_reward(path, run_dir / REWARD)
     start_clean(path)
-    retrain(run_dir, task["steps"], task["seed"], out=path, progress=False, learner=task.get("learner", "policy"))
+    retrain(run_dir, task["steps"], task["seed"], out=path, progress=False, learner=task.get("learner", "policy"),
+            demo_share=task.get("demo_share", 0.0))
 
 
 def start_clean(path: Path) -> None:

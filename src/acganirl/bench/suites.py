@@ -86,6 +86,9 @@ class Retrain:
     """Only on these envs (None: every env)."""
     settings: tuple[str, ...] | None = None
     """Only the runs of these settings, by name (None: every setting)."""
+    demo_share: float = 0.0
+    """The share of every policy batch drawn from the run's training demonstrations (``acganirl retrain
+    --demo-share``); the folder then has ``-demosSHARE`` before the seed."""
 
     def applies_to(self, algo: str, env_id: str, setting: str) -> bool:
         return ((self.algos is None or algo in self.algos) and (self.envs is None or env_id in self.envs)
@@ -282,7 +285,8 @@ def suite_to_dict(suite: Suite) -> dict:
 
 def _retrain_to_dict(retrain: Retrain) -> dict:
     learner = {"learner": retrain.learner} if retrain.learner != "policy" else {}
-    return {"steps": retrain.steps, "seed": retrain.seed, **learner,
+    share = {"demo_share": retrain.demo_share} if retrain.demo_share else {}
+    return {"steps": retrain.steps, "seed": retrain.seed, **learner, **share,
             **{name: list(getattr(retrain, name)) for name in ("algos", "envs", "settings") if getattr(retrain, name)}}
 
 
@@ -316,12 +320,12 @@ def _retrain(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], s
     if value is None:
         return None
     if not isinstance(value, dict):
-        raise UserError(f"{where}: retrain must be a table with steps and an optional seed, learner, algos, envs and "
-                        "settings")
-    unknown = set(value) - {"steps", "seed", "learner", "algos", "envs", "settings"}
+        raise UserError(f"{where}: retrain must be a table with steps and an optional seed, learner, demo_share, "
+                        "algos, envs and settings")
+    unknown = set(value) - {"steps", "seed", "learner", "demo_share", "algos", "envs", "settings"}
     if unknown:
         raise UserError(f"{where}: retrain has unknown field(s) {', '.join(sorted(unknown))} "
-                        "(it has steps, seed, learner, algos, envs and settings)")
+                        "(it has steps, seed, learner, demo_share, algos, envs and settings)")
     learner = value.get("learner", "policy")
     if learner not in RETRAIN_LEARNERS:
         raise UserError(f"{where}: retrain.learner must be one of {', '.join(RETRAIN_LEARNERS)}, got {learner!r}")
@@ -330,13 +334,16 @@ def _retrain(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], s
         raise UserError(f"{where}: retrain.steps must be a positive integer, got {steps!r}")
     if type(seed) is not int or seed < 0:
         raise UserError(f"{where}: retrain.seed must be a non-negative integer, got {seed!r}")
+    share = value.get("demo_share", 0.0)
+    if type(share) not in (int, float) or not 0 <= share < 1:
+        raise UserError(f"{where}: retrain.demo_share must be a number in [0, 1), got {share!r}")
     algos = _retrain_names(value, "algos", suite_algos, where)
     for algo in algos or ():
         if algo not in IRL_ALGOS:
             raise UserError(f"{where}: retrain.algos: {algo} learns no reward to retrain; choose from "
                             f"{', '.join(a for a in IRL_ALGOS if a in suite_algos)}")
     return Retrain(steps, seed, learner, algos, _retrain_names(value, "envs", suite_envs, where),
-                   _retrain_names(value, "settings", tuple(s.name for s in settings), where))
+                   _retrain_names(value, "settings", tuple(s.name for s in settings), where), float(share))
 
 
 def _retrain_names(value: dict, key: str, known: tuple[str, ...], where: str) -> tuple[str, ...] | None:
