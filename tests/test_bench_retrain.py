@@ -169,13 +169,13 @@ def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episod
               for j in retrain_jobs(jobs, FEW_DEMO.retrain)}
     assert picked == {("ac-gan-irl", env, "1 episode", seed) for env in ("Hopper-v5", "Walker2d-v5")
                       for seed in (0, 1, 2)}
-    assert FEW_DEMO.retrain.steps == 300_000 and FEW_DEMO.retrain.seed == 1
-    assert {j.path.name for j in retrain_jobs(jobs, FEW_DEMO.retrain)} == {"retrain-s1"}
-    expert = dataclasses.replace(FEW_DEMO.retrain, learner="expert")  # the folder acganirl retrain --learner expert writes
-    (job,) = [j for j in retrain_jobs(jobs, expert) if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0]
-    assert job.path.name == "retrain-expert-s1" and job.config == {"retrain": {"steps": 300_000, "seed": 1,
-                                                                             "learner": "expert"}}
-    mixed = dataclasses.replace(expert, demo_share=0.5)  # acganirl retrain --learner expert --demo-share 0.5
+    assert FEW_DEMO.retrain.steps == 300_000 and FEW_DEMO.retrain.seed == 1 and FEW_DEMO.retrain.learner == "expert"
+    assert {j.path.name for j in retrain_jobs(jobs, FEW_DEMO.retrain)} == {"retrain-expert-s1"}
+    (job,) = [j for j in retrain_jobs(jobs, FEW_DEMO.retrain) if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0]
+    assert job.config == {"retrain": {"steps": 300_000, "seed": 1, "learner": "expert"}}  # acganirl retrain --learner expert
+    policy = dataclasses.replace(FEW_DEMO.retrain, learner="policy")
+    assert {j.path.name for j in retrain_jobs(jobs, policy)} == {"retrain-s1"}
+    mixed = dataclasses.replace(FEW_DEMO.retrain, demo_share=0.5)  # acganirl retrain --learner expert --demo-share 0.5
     (job,) = [j for j in retrain_jobs(jobs, mixed) if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0]
     assert job.path.name == "retrain-expert-demos0.5-s1" and job.config["retrain"]["demo_share"] == 0.5
     assert job.label.startswith("retrain s1 (expert settings, 0.5 of each batch from the demonstrations) of ")

@@ -196,12 +196,12 @@ FEW_DEMO = Suite(
     settings=(Setting("1 episode", {"n_demos": 1}),
               Setting("4 episodes, 1 in 20", {"n_demos": 4, "demo_subsample": 20}, envs=("Hopper-v5", "Walker2d-v5"))),
     metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
-    retrain=Retrain(FEW_DEMO_BUDGET, seed=1, algos=("ac-gan-irl",), envs=("Hopper-v5", "Walker2d-v5"),
+    retrain=Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",), envs=("Hopper-v5", "Walker2d-v5"),
                     settings=("1 episode",)),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
                 "20 transitions (DAC's protocol) on two; 300,000 interactions per run; normalised returns, their "
                 "interquartile mean over tasks with stratified bootstrap intervals; the recommended row's reward "
-                "from one episode retrained from scratch on Hopper-v5 and Walker2d-v5.")
+                "from one episode retrained from scratch on Hopper-v5 and Walker2d-v5 by the env's expert recipe.")
 
 SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE, FEW_DEMO)}
 
