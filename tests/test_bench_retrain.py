@@ -234,5 +234,6 @@ def test_a_retrain_of_a_reward_file_since_replaced_is_not_finished_and_cannot_go
     assert "\n" not in str(info.value) and (folder / "result.json").is_file() and (folder / "metrics.csv").is_file()
 
     (folder / "reward_from.json").write_text("{not json")
+    assert reward_changed(folder) and retrain_status(folder, 2000) == "resumable"  # not taken as finished
     with pytest.raises(UserError, match="reward_from.json is not readable"):
         run_retrain({"steps": 2000, "seed": 1}, folder)

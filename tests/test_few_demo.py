@@ -10,7 +10,7 @@ import pytest
 
 from acganirl.bench.runspec import expand
 from acganirl.bench.suites import FEW_DEMO, FEW_DEMO_ENVS, SUITES, Setting, suite_from_dict, suite_to_dict
-from acganirl.config import MaxEntConfig
+from acganirl.config import MaxEntConfig, TrainConfig
 from acganirl.demos import from_episodes
 from acganirl.errors import UserError
 from acganirl.experts import ExpertLevel
@@ -69,6 +69,8 @@ def test_a_wrong_demo_set_is_one_line(changes, message):
     ({"maxent": MaxEntConfig(input_noise=-0.1)}, "maxent.input_noise is a std: it must be non-negative, got -0.1"),
     ({"maxent": MaxEntConfig(input_noise=float("nan"))}, "maxent.input_noise is a std"),
     ({"maxent": MaxEntConfig(ensemble=0)}, "maxent.ensemble is a number of r_phi networks: at least 1, got 0"),
+    ({"policy": TrainConfig(demo_share=0.5)}, "demo_share is a retrain setting"),
+    ({"generator": TrainConfig(demo_share=0.5)}, "demo_share is a retrain setting"),
 ])
 def test_bad_few_demo_settings_are_one_line(changes, message):
     with pytest.raises(UserError, match=message):

@@ -162,3 +162,6 @@ def test_a_demo_share_fills_that_part_of_every_batch_with_demonstration_transiti
         Learner(TrainConfig(env_id="Pendulum-v1", demo_share=0.25, **TINY))
     with pytest.raises(UserError, match=r"demo_share must be in \[0, 1\), got 1"):
         Learner(TrainConfig(env_id="Pendulum-v1", demo_share=1.0, **TINY), demonstrations=demos)
+    for share, pairs in ((0.03, 0), (0.97, 16)):  # of a batch of 16: none, or nothing left for the replay
+        with pytest.raises(UserError, match=f"^demo_share {share:g} of a batch of 16 is {pairs} demonstration pairs"):
+            Learner(TrainConfig(env_id="Pendulum-v1", demo_share=share, **TINY), demonstrations=demos)

@@ -199,7 +199,9 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     assert check["demonstrations"]["r_phi"] == pytest.approx(float(reward(demos.obs, demos.actions).mean()), rel=1e-5)
     recorded = json.loads((tmp_path / "run" / "retrain-s3" / "reward_from.json").read_text())
     assert recorded["sha256"] == hashlib.sha256((tmp_path / "run" / "reward.msgpack").read_bytes()).hexdigest()
+    (tmp_path / "run" / "retrain-s3" / "reward_from.json").unlink()  # as a retrain made before the record
     longer, result = retrain(tmp_path / "run", steps=600, seed=3, progress=False)  # resumes and extends
+    assert json.loads((tmp_path / "run" / "retrain-s3" / "reward_from.json").read_text()) == recorded  # recorded now
     assert (longer.config.total_steps, result.interactions) == (600, 600)
     assert [row["interactions"] for row in longer.evaluations[:len(learner.evaluations)]] == \
         [row["interactions"] for row in learner.evaluations]
@@ -220,11 +222,19 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     assert mixed.demonstrations.size == len(demos.obs) and np.array_equal(mixed.demonstrations.obs, demos.obs)
     resumed, _ = retrain(tmp_path / "run", steps=600, seed=3, progress=False, learner="expert", demo_share=0.5)
     assert resumed.demonstrations.size == len(demos.obs) and resumed.config.total_steps == 600
+    with pytest.raises(UserError, match="is a retrain with demo_share 0.5, not 0.25: choose another --out"):
+        retrain(tmp_path / "run", steps=600, seed=3, progress=False, learner="expert", demo_share=0.25,
+                out=resumed.run_dir.path)
     with pytest.raises(UserError, match="^no expert recipe for Swimmer-v5: retrain with --learner policy or generator$"):
         expert_learner_config(tmp_path / "run", "Swimmer-v5")
     bare = tmp_path / "reward.msgpack"  # a reward file alone has no run settings: DDPG's defaults
     bare.write_bytes((tmp_path / "run" / "reward.msgpack").read_bytes())
     assert run_policy_config(bare) is None
+    payload = serialization.msgpack_restore((tmp_path / "run" / "reward.msgpack").read_bytes())
+    payload["params"] = jax.tree.map(lambda x: x + 1.0, payload["params"])  # the run's reward replaced in place
+    (tmp_path / "run" / "reward.msgpack").write_bytes(serialization.msgpack_serialize(payload))
+    with pytest.raises(UserError, match="retrain-s3 was trained on another reward file than .* holds now"):
+        retrain(tmp_path / "run", steps=800, seed=3, progress=False)
 
 
 def test_presets_differ_where_documented():
@@ -401,11 +411,6 @@ def test_warm_start_replay_continues_the_generators_data_and_resumes_bit_for_bit
 
 def test_overrated_means_more_r_phi_for_less_true_reward_than_the_demonstrations():
     demos = {"r_phi": 5.39, "true_reward": 3.98}
-    payload = serialization.msgpack_restore((tmp_path / "run" / "reward.msgpack").read_bytes())
-    payload["params"] = jax.tree.map(lambda x: x + 1.0, payload["params"])  # the run's reward replaced in place
-    (tmp_path / "run" / "reward.msgpack").write_bytes(serialization.msgpack_serialize(payload))
-    with pytest.raises(UserError, match="retrain-s3 was trained on another reward file than .* holds now"):
-        retrain(tmp_path / "run", steps=800, seed=3, progress=False)
     assert overrates(demos, {"r_phi": 6.65, "true_reward": 0.99})  # Walker2d-v5's crouch
     assert not overrates(demos, {"r_phi": 4.08, "true_reward": 3.66})  # paid less than the demonstrations
     assert not overrates(demos, {"r_phi": 6.65, "true_reward": 4.50})  # paid more, and worth more

@@ -118,6 +118,9 @@ def check_pipeline_config(config: PipelineConfig) -> None:
         raise UserError("warm_start needs the same actor-critic settings (generator.agent and policy.agent)")
     if config.warm_start_replay and not config.warm_start:
         raise UserError("warm_start_replay continues a warm start: set warm_start too")
+    if config.policy.demo_share or config.generator.demo_share:
+        raise UserError("demo_share is a retrain setting (acganirl retrain --demo-share): the run's own learners do "
+                        "not sample demonstrations")
     if config.critic_warmup_steps < 0:
         raise UserError(f"critic_warmup_steps must be non-negative, got {config.critic_warmup_steps}")
     if config.critic_warmup_steps and not config.warm_start:

@@ -2,7 +2,7 @@
 
 ``acganirl retrain`` records it when a retrain starts and refuses to resume or extend a retrain whose run's reward
 file changed since; ``acganirl bench``'s retrain stage does not take such a retrain as finished. Retrains made before
-this record existed have none and are taken as trained on the reward file their run holds.
+this record existed have none and are taken as trained on the reward file their run holds; resuming one records it.
 """
 
 from __future__ import annotations
@@ -50,8 +50,9 @@ def require_same_reward(retrain_dir: str | os.PathLike, reward_path: str | os.Pa
 
 
 def reward_changed(retrain_dir: str | os.PathLike) -> bool:
-    """Whether the reward file of the retrain's run (its parent folder) differs from the one it was trained on;
-    False where either is missing or the record is unreadable (the retrain itself then says why)."""
+    """Whether the reward file of the retrain's run (its parent folder) differs from the one it was trained on:
+    False where either is missing, True where the record or the reward is unreadable (the retrain is then not
+    taken as finished, and its next attempt says why)."""
     retrain_dir = Path(retrain_dir)
     reward = retrain_dir.parent / REWARD
     if not reward.is_file() or not (retrain_dir / REWARD_FROM).is_file():
@@ -59,4 +60,4 @@ def reward_changed(retrain_dir: str | os.PathLike) -> bool:
     try:
         return not trains_on(retrain_dir, reward_digest(reward))
     except (UserError, OSError):
-        return False
+        return True

@@ -27,7 +27,8 @@ from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet, read_reward
 from acganirl.pairs import PairScaler
 from acganirl.retrain_record import record_reward, require_same_reward, reward_digest
-from acganirl.run_files import CHECKPOINT, CONFIG, RETRAIN_LEARNERS, REWARD, REWARD_CHECK, retrain_folder_name
+from acganirl.run_files import (CHECKPOINT, CONFIG, RETRAIN_LEARNERS, REWARD, REWARD_CHECK, REWARD_FROM,
+                                retrain_folder_name)
 
 
 def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
@@ -187,6 +188,11 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
         if fresh.config.seed != seed or fresh.config.env_id != reward.env_id:
             raise UserError(f"{out} is a retrain of {fresh.config.env_id} with seed {fresh.config.seed}, "
                             f"not {reward.env_id} with seed {seed}: choose another --out")
+        if fresh.config.demo_share != demo_share:
+            raise UserError(f"{out} is a retrain with demo_share {fresh.config.demo_share:g}, not {demo_share:g}: "
+                            "choose another --out")
+        if not (out / REWARD_FROM).is_file():  # made before the record: from now on it is held to this file
+            record_reward(out, reward_path, digest)
         fresh.extend(max(steps, fresh.config.total_steps))
     else:
         fresh = Learner(cfg, run_dir=str(out), reward_fn=reward.reward_fn, reward_params=reward.params,

@@ -104,8 +104,8 @@ def run_retrain(task: dict, path: Path) -> None:
     run_dir = path.parent
     if not (run_dir / CONFIG).is_file():
         raise UserError(f"the retrain in {path} needs its run's folder {run_dir}, which this process cannot see")
-    if (run_dir / REWARD).is_file():
-        require_same_reward(path, run_dir / REWARD)
+    if (run_dir / REWARD).is_file() and ((path / CHECKPOINT).is_file() or (path / RESULT).is_file()):
+        require_same_reward(path, run_dir / REWARD)  # an attempt with neither is removed below, record and all
     start_clean(path)
     retrain(run_dir, task["steps"], task["seed"], out=path, progress=False, learner=task.get("learner", "policy"),
             demo_share=task.get("demo_share", 0.0))

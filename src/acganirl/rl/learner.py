@@ -97,6 +97,16 @@ def check_config(config: TrainConfig) -> None:
         raise UserError(f"policy_average must be in (0, 1], got {config.policy_average}")
     if not 0 <= config.demo_share < 1:
         raise UserError(f"demo_share must be in [0, 1), got {config.demo_share}")
+    pairs = demo_pairs(config)
+    if config.demo_share and not 0 < pairs < config.agent.batch_size:
+        raise UserError(f"demo_share {config.demo_share:g} of a batch of {config.agent.batch_size} is {pairs} "
+                        "demonstration pairs: it must leave at least one of each kind")
+
+
+def demo_pairs(config: TrainConfig) -> int:
+    """The demonstration pairs in every policy batch: ``demo_share`` of the batch, rounded to the nearest pair
+    (halves up)."""
+    return int(np.floor(config.demo_share * config.agent.batch_size + 0.5))
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -377,7 +387,7 @@ class Learner:
         shape = self.agent.batch_shape(n_critic_steps)
         batch = self.buffer.sample(self.rng, shape)
         if self.demonstrations is not None:
-            k = int(round(self.config.demo_share * shape[-1]))
+            k = demo_pairs(self.config)
             demos = self.demonstrations.sample(self.rng, (*shape[:-1], k))
             first_k = (slice(None),) * (len(shape) - 1) + (slice(0, k),)  # the batch axis, before any field's own
             for name, values in demos.items():
