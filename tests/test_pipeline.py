@@ -414,6 +414,9 @@ def test_overrated_means_more_r_phi_for_less_true_reward_than_the_demonstrations
     assert overrates(demos, {"r_phi": 6.65, "true_reward": 0.99})  # Walker2d-v5's crouch
     assert not overrates(demos, {"r_phi": 4.08, "true_reward": 3.66})  # paid less than the demonstrations
     assert not overrates(demos, {"r_phi": 6.65, "true_reward": 4.50})  # paid more, and worth more
+    assert not overrates(demos, {"r_phi": 5.50, "true_reward": 3.91})  # a walk 2% below the demonstration's
+    assert overrates(demos, {"r_phi": 5.50, "true_reward": 3.50})  # 12% below
+    assert overrates({"r_phi": 1.0, "true_reward": -2.0}, {"r_phi": 1.5, "true_reward": -2.3})  # negative rewards too
 
 
 def test_a_retrain_whose_demonstrations_moved_keeps_its_result_and_skips_the_check(tmp_path):

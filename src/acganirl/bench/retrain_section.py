@@ -24,6 +24,7 @@ from acganirl.bench.records import Outcome, read_csv, write_csv
 from acganirl.bench.retrain_stage import RetrainJob
 from acganirl.bench.suites import Suite
 from acganirl.normalise import normalised_return
+from acganirl.reward_export import overrates
 from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK, retrain_folder_name
 from acganirl.tables import markdown_table
 
@@ -110,7 +111,7 @@ def _check_cells(path: Path) -> dict:
         mine, demo = check["retrain_latest"], check["demonstrations"]
         return {"r_phi_retrain": mine["r_phi"], "r_phi_demonstrations": demo["r_phi"],
                 "true_reward_retrain": mine["true_reward"], "true_reward_demonstrations": demo["true_reward"],
-                "overrated": check["overrated"]}
+                "overrated": overrates(demo, mine)}  # from the numbers: files written before the margin agree
     except (KeyError, TypeError):  # no check (skipped, not written yet, or unreadable)
         return {}
 
