@@ -24,7 +24,7 @@ from acganirl.bench.records import Outcome, read_csv, write_csv
 from acganirl.bench.retrain_stage import RetrainJob
 from acganirl.bench.suites import Suite
 from acganirl.normalise import normalised_return
-from acganirl.reward_export import overrates
+from acganirl.reward_export import OVERRATED_MARGIN, overrates
 from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK, retrain_folder_name
 from acganirl.tables import markdown_table
 
@@ -92,7 +92,8 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
              f"(R - R_random) / (R_expert - R_random), where the task's R_random is "
              f"known; the run's pi_k: its own final on the same scale. r_phi per step: on the retrain's latest "
              f"transitions / on the demonstrations; overrated: r_phi pays what the retrain found more than the "
-             f"demonstrations for less true reward. `retrains.csv` has every cell."]
+             f"demonstrations for less true reward (by more than {OVERRATED_MARGIN:.0%} of theirs). `retrains.csv` "
+             f"has every cell."]
     if not rows:
         lines += ["", "No run of an algorithm that learns a reward has finished yet."]
         return "\n".join(lines)
