@@ -21,12 +21,14 @@ from flax import serialization
 
 from acganirl.demos import atomic_write_bytes
 from acganirl.irl.reward import RewardNet, init_reward_params
-from acganirl.reward_export import find_reward
+from acganirl.reward_export import find_reward, load_reward
 from acganirl.run_files import CONFIG, REWARD, SUMMARY
 
 
 def untrained_copy(run: Path, out: Path, seed: int) -> Path:
-    payload = serialization.msgpack_restore(find_reward(run).read_bytes())
+    path = find_reward(run)
+    load_reward(path)  # a corrupt or foreign file is a one-line error here
+    payload = serialization.msgpack_restore(path.read_bytes())
     network = payload["network"]
     net = RewardNet(tuple(network["hidden"]), network["output"], bool(network["state_only"]))
     obs_dim, act_dim = len(payload["scaler"]["obs_mean"]), len(payload["scaler"]["action_center"])

@@ -103,8 +103,8 @@ class TrainConfig:
     """Fraction of every policy batch drawn from demonstration transitions (the learner's ``demonstrations``),
     the rest from its replay; the agent's reward relabels both (a learned reward pays the demonstrations what it
     pays any pair), rounded to the nearest pair and leaving at least one of each kind. 0.5 is RLPD's symmetric
-    sampling (Ball et al. 2023); 0 turns it off. The policy still starts
-    fresh and acts only by itself: the demonstrations help it find what the reward pays, they are not copied."""
+    sampling (Ball et al. 2023); 0 turns it off. The policy still starts fresh and acts only by itself: the
+    demonstrations help it find what the reward pays, they are not copied."""
     progress: bool = True
     """Show a progress bar with interactions, steps/s and the last evaluation return."""
 

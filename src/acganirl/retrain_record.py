@@ -3,6 +3,8 @@
 ``acganirl retrain`` records it when a retrain starts and refuses to resume or extend a retrain whose run's reward
 file changed since; ``acganirl bench``'s retrain stage does not take such a retrain as finished. Retrains made before
 this record existed have none and are taken as trained on the reward file their run holds; resuming one records it.
+
+What a retrain found is read against that reward by :func:`overrates` (no JAX here: bench's driver imports this).
 """
 
 from __future__ import annotations
@@ -61,3 +63,17 @@ def reward_changed(retrain_dir: str | os.PathLike) -> bool:
         return not trains_on(retrain_dir, reward_digest(reward))
     except (UserError, OSError):
         return True
+
+
+OVERRATED_MARGIN = 0.1
+"""How much less true reward per step than the demonstrations', as a share of its size, counts as less: a retrain
+that walks as the demonstration does, paid a little more by r_phi for 2% less true reward, is not overrated."""
+
+
+def overrates(demonstrations: dict, latest: dict, margin: float = OVERRATED_MARGIN) -> bool:
+    """r_phi pays the retrain's transitions more per step than the demonstrations while their true reward is lower
+    by more than ``margin`` of the demonstrations': the fresh policy has found a state that r_phi overrates (on
+    Walker2d-v5, a crouched stand paid 6.65 per step against the demonstration's 5.39; BENCHMARKS.md). Each dict
+    has ``r_phi`` and ``true_reward`` per step."""
+    lower = latest["true_reward"] < demonstrations["true_reward"] - margin * abs(demonstrations["true_reward"])
+    return bool(latest["r_phi"] > demonstrations["r_phi"] and lower)

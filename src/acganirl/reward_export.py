@@ -26,7 +26,7 @@ from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet, read_reward
 from acganirl.pairs import PairScaler
-from acganirl.retrain_record import record_reward, require_same_reward, reward_digest
+from acganirl.retrain_record import overrates, record_reward, require_same_reward, reward_digest
 from acganirl.run_files import (CHECKPOINT, CONFIG, RETRAIN_LEARNERS, REWARD, REWARD_CHECK, REWARD_FROM,
                                 retrain_folder_name)
 
@@ -246,20 +246,6 @@ def reward_check(run_dir: str | os.PathLike, reward: LearnedReward, buffer, lear
                                 "true_reward": float(latest["rewards"].mean())}}
     check["overrated"] = overrates(check["demonstrations"], check["retrain_latest"])
     return check
-
-
-OVERRATED_MARGIN = 0.1
-"""How much less true reward per step than the demonstrations', as a share of its size, counts as less: a retrain
-that walks as the demonstration does, paid a little more by r_phi for 2% less true reward, is not overrated."""
-
-
-def overrates(demonstrations: dict, latest: dict, margin: float = OVERRATED_MARGIN) -> bool:
-    """r_phi pays the retrain's transitions more per step than the demonstrations while their true reward is lower
-    by more than ``margin`` of the demonstrations': the fresh policy has found a state that r_phi overrates (on
-    Walker2d-v5, a crouched stand paid 6.65 per step against the demonstration's 5.39; BENCHMARKS.md). Each dict
-    has ``r_phi`` and ``true_reward`` per step."""
-    lower = latest["true_reward"] < demonstrations["true_reward"] - margin * abs(demonstrations["true_reward"])
-    return bool(latest["r_phi"] > demonstrations["r_phi"] and lower)
 
 
 def write_reward_check(out: str | os.PathLike, check: dict) -> None:

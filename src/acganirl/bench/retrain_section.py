@@ -24,7 +24,7 @@ from acganirl.bench.records import Outcome, read_csv, write_csv
 from acganirl.bench.retrain_stage import RetrainJob
 from acganirl.bench.suites import Suite
 from acganirl.normalise import normalised_return
-from acganirl.reward_export import OVERRATED_MARGIN, overrates
+from acganirl.retrain_record import OVERRATED_MARGIN, overrates
 from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK, retrain_folder_name
 from acganirl.tables import markdown_table
 
