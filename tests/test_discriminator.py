@@ -83,3 +83,28 @@ def test_penalised_discriminator_still_separates_but_keeps_smaller_logits():
         spans[gp] = float(le.mean() - lg.mean())
         assert ("disc_grad_penalty" in metrics) == (gp > 0)
     assert spans[10.0] < spans[0.0]
+
+
+@pytest.mark.parametrize("form", ["gail", "airl"])
+def test_a_generators_d_saved_as_a_reward_file_pays_what_it_paid_the_generator(tmp_path, form):
+    """``save_discriminator_reward``: the loaded file's reward(s, a) on raw pairs is the generator's
+    ``reward_fn`` (D's logit in its reward form, on the run's pair scaling); an unknown form is a one-line error."""
+    from acganirl.adversarial.generator_reward import DiscriminatorReward, GeneratorRewardConfig
+    from acganirl.errors import UserError
+    from acganirl.pairs import PairScaler
+    from acganirl.reward_export import load_reward, save_discriminator_reward
+
+    rng = np.random.default_rng(0)
+    expert = {"obs": rng.normal(2.0, 3.0, (300, 3)).astype(np.float32), "actions": rng.uniform(-2, 2, (300, 1)).astype(np.float32)}
+    scaler = PairScaler.from_data(expert["obs"], np.array([-2.0]), np.array([2.0]))
+    config = GeneratorRewardConfig(discriminator=DiscriminatorConfig(hidden=(16, 16), batch_size=32), reward_form=form)
+    d = DiscriminatorReward(config, expert, scaler, seed=0)
+    obs, actions = rng.normal(size=(50, 3)).astype(np.float32), rng.uniform(-2, 2, (50, 1)).astype(np.float32)
+    save_discriminator_reward(tmp_path / "reward.msgpack", d.params, config, scaler, "Pendulum-v1")
+    loaded = load_reward(tmp_path / "reward.msgpack", "Pendulum-v1")
+    paid = np.asarray(d.reward_fn(d.params, obs, actions, obs))
+    assert loaded.kind == "discriminator" and paid.std() > 0
+    np.testing.assert_allclose(loaded(obs, actions), paid, rtol=1e-5, atol=1e-6)
+    save_discriminator_reward(tmp_path / "bad.msgpack", d.params, config.__class__(reward_form="softmax"), scaler, "Pendulum-v1")
+    with pytest.raises(UserError, match="bad.msgpack is corrupt or not a reward file"):
+        load_reward(tmp_path / "bad.msgpack")

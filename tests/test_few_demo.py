@@ -69,8 +69,8 @@ def test_a_wrong_demo_set_is_one_line(changes, message):
     ({"maxent": MaxEntConfig(input_noise=-0.1)}, "maxent.input_noise is a std: it must be non-negative, got -0.1"),
     ({"maxent": MaxEntConfig(input_noise=float("nan"))}, "maxent.input_noise is a std"),
     ({"maxent": MaxEntConfig(ensemble=0)}, "maxent.ensemble is a number of r_phi networks: at least 1, got 0"),
-    ({"policy": TrainConfig(demo_share=0.5)}, "demo_share is a retrain setting"),
-    ({"generator": TrainConfig(demo_share=0.5)}, "demo_share is a retrain setting"),
+    ({"policy": TrainConfig(demo_share=1.0)}, r"^policy.demo_share must be in \[0, 1\), got 1.0$"),
+    ({"generator": TrainConfig(demo_share=0.001)}, "^generator.demo_share 0.001 of a batch of 256 is 0 demonstration pairs"),
 ])
 def test_bad_few_demo_settings_are_one_line(changes, message):
     with pytest.raises(UserError, match=message):
@@ -144,3 +144,32 @@ def test_the_few_demo_preset_runs_end_to_end_on_one_subsampled_episode(tmp_path)
         rows = list(csv.DictReader(f))
     walls = [float(r["wall_time_s"]) for r in rows]
     assert walls == sorted(walls) and walls[0] > 0  # the run's wall clock, across both phases
+
+
+def test_a_demo_share_in_both_phases_samples_the_runs_training_transitions(tmp_path):
+    """generator.demo_share and policy.demo_share: both phases' batches begin with the run's training transitions
+    (the subsampled ones, paid by D and by r_phi), and a resumed run samples them again."""
+    from acganirl.pipeline import Pipeline
+
+    agent = dataclasses.replace(TrainConfig().agent, hidden=(32, 32), batch_size=32, td3=True)
+    small = TrainConfig(agent=agent, learning_starts=200, train_every=100, eval_every=400, eval_episodes=1,
+                        progress=False, demo_share=0.25)
+    config = PipelineConfig(algo="ac-gan-irl", env_id="InvertedPendulum-v5", n_demos=2, demo_subsample=20,
+                            expert_level="set", total_steps=1_000, generator_steps=400, virtual_steps=100,
+                            generator=small, policy=small, warm_start=True, warm_start_replay=True,
+                            maxent=MaxEntConfig(hidden=(32, 32), batch_size=32, warmup_steps=50))
+    pipeline = Pipeline(config, tmp_path / "run")
+    pipeline.train()
+    demos = pipeline.demos
+    assert demos.n_transitions == sum(len(range(o, 1000, 20)) for o in json.loads(
+        (tmp_path / "run" / "split.json").read_text())["subsample_offsets"])
+    for learner in (pipeline.generator, pipeline.policy_learner):
+        assert learner.demonstrations.size == demos.n_transitions
+        batch = learner.sample_batch(4)
+        first = batch["obs"].reshape(-1, 32, demos.obs.shape[1])[:, :8]
+        rows = {tuple(np.round(r, 5)) for r in np.asarray(demos.obs)}
+        assert all(tuple(np.round(r, 5)) in rows for r in first.reshape(-1, demos.obs.shape[1]))
+    resumed = Pipeline.resume(tmp_path / "run", total_steps=1_200)
+    resumed.train()
+    assert resumed.policy_learner.demonstrations.size == demos.n_transitions
+    assert resumed.counter.count == 1_200

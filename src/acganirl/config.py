@@ -9,6 +9,7 @@ updates per call) is static for ``jax.jit``; changing it compiles a new update.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -103,8 +104,11 @@ class TrainConfig:
     """Fraction of every policy batch drawn from demonstration transitions (the learner's ``demonstrations``),
     the rest from its replay; the agent's reward relabels both (a learned reward pays the demonstrations what it
     pays any pair), rounded to the nearest pair and leaving at least one of each kind. 0.5 is RLPD's symmetric
-    sampling (Ball et al. 2023); 0 turns it off. The policy still starts fresh and acts only by itself: the
-    demonstrations help it find what the reward pays, they are not copied."""
+    sampling (Ball et al. 2023); 0 turns it off. The policy still acts only by itself: the demonstrations help it
+    find what the reward pays, they are not copied. In a pipeline run the demonstrations are the run's training
+    transitions, paid by D in the generator phase (``generator.demo_share``) and by r_phi in the IRL phase
+    (``policy.demo_share``); D and r_phi still train against the policy's own replay only. ``acganirl retrain
+    --demo-share`` sets it for a retrain."""
     progress: bool = True
     """Show a progress bar with interactions, steps/s and the last evaluation return."""
 
@@ -115,6 +119,23 @@ class TrainConfig:
 
 RewardForm = Literal["gail", "airl", "gan"]
 """How the AC generator's reward follows from D's logit l (:func:`~acganirl.adversarial.discriminator.reward_from_logits`)."""
+
+
+def demo_pairs(config: TrainConfig) -> int:
+    """The demonstration pairs in every policy batch: ``demo_share`` of the batch, rounded to the nearest pair
+    (halves up)."""
+    return math.floor(config.demo_share * config.agent.batch_size + 0.5)
+
+
+def demo_share_error(config: TrainConfig) -> str | None:
+    """Why ``config.demo_share`` cannot be used (a one-line message), or None."""
+    if not 0 <= config.demo_share < 1:  # NaN too
+        return f"demo_share must be in [0, 1), got {config.demo_share}"
+    pairs = demo_pairs(config)
+    if config.demo_share and not 0 < pairs < config.agent.batch_size:
+        return (f"demo_share {config.demo_share:g} of a batch of {config.agent.batch_size} is {pairs} "
+                "demonstration pairs: it must leave at least one of each kind")
+    return None
 
 
 @dataclass(frozen=True)

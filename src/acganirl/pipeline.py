@@ -85,6 +85,7 @@ class Pipeline:
         self.config = config
         env = make_env(config.env_id)  # an unknown env fails here, before anything is written
         self.demos, _, split = demo_split(config, data_dir)
+        self.demo_transitions = ReplayBuffer.of_demonstrations(self.demos)  # a learner's demo_share samples these
         self.low, self.high = env.action_space.low, env.action_space.high
         self.scaler = PairScaler.from_data(self.demos.obs, self.low, self.high, config.pair_obs_dims)
         self.expert_return = config.expert_return if config.expert_return is not None else float(
@@ -125,7 +126,8 @@ class Pipeline:
     def _learner(self, name: str, config: TrainConfig, reward_learner, on_evaluation=None) -> Learner:
         """A phase's learner: resumed from its checkpoint when there is one, else fresh."""
         return Learner.resume_or_start(config, str(self.run_dir.path / name), reward_learner=reward_learner,
-                                       counter=self.counter, on_evaluation=on_evaluation)
+                                       counter=self.counter, on_evaluation=on_evaluation,
+                                       demonstrations=self.demo_transitions)
 
     def run_generator(self) -> None:
         """AC generator: DDPG on D's reward, D trained against D_exp on the generator's replay (Alg. 1)."""
@@ -133,7 +135,8 @@ class Pipeline:
         start = self.counter.count
         self.generator, result = train_generator(self._rl_config(c.generator, c.generator_steps), c.generator_reward,
                                                  _pairs(self.demos), self.scaler, c.seed, counter=self.counter,
-                                                 run_dir=self.run_dir.path / GENERATOR_DIR)
+                                                 run_dir=self.run_dir.path / GENERATOR_DIR,
+                                                 demonstrations=self.demo_transitions)
         self.phase_interactions[GENERATOR] = self.counter.count - start
         self.phase_wall[GENERATOR] = result.wall_time_s
         self.phase_profile[GENERATOR] = self.generator.profile.report(result.wall_time_s)
@@ -221,7 +224,7 @@ class Pipeline:
         config = self._rl_config(c.policy, budget).replace(seed=c.seed + PROBE_SEED_OFFSET, eval_every=5 * c.policy.eval_every,
                                                             checkpoint_every=budget + 1, progress=False)
         return Learner(config, run_dir=str(self.run_dir.path / PROBE_DIR), reward_learner=ReadOnlyReward(self.reward),
-                       counter=self.counter, overwrite=fresh, _resume=not fresh)
+                       counter=self.counter, overwrite=fresh, _resume=not fresh, demonstrations=self.demo_transitions)
 
     def _warm_start(self, learner: Learner) -> None:
         """pi_k starts as the generator's actor-critic, and r_phi first trains against the generator's replay.

@@ -19,7 +19,8 @@ import numpy as np
 import tyro
 
 from acganirl.algorithms import Algo, algorithm
-from acganirl.config import BCConfig, GANConfig, GeneratorRewardConfig, MaxEntConfig, TrainConfig, from_dict, to_dict
+from acganirl.config import (BCConfig, GANConfig, GeneratorRewardConfig, MaxEntConfig, TrainConfig, demo_share_error,
+                             from_dict, to_dict)
 from acganirl.demos import FLAG_FIELDS, FLOAT_FIELDS, Demonstrations, load_demos
 from acganirl.errors import UserError
 from acganirl.run_files import CONFIG, EXTENSIONS, IRL_DIR, SUMMARY
@@ -118,9 +119,9 @@ def check_pipeline_config(config: PipelineConfig) -> None:
         raise UserError("warm_start needs the same actor-critic settings (generator.agent and policy.agent)")
     if config.warm_start_replay and not config.warm_start:
         raise UserError("warm_start_replay continues a warm start: set warm_start too")
-    if config.policy.demo_share or config.generator.demo_share:
-        raise UserError("demo_share is a retrain setting (acganirl retrain --demo-share): the run's own learners do "
-                        "not sample demonstrations")
+    for name, learner in (("generator", config.generator), ("policy", config.policy)):
+        if (why := demo_share_error(learner)) is not None:
+            raise UserError(f"{name}.{why}")
     if config.critic_warmup_steps < 0:
         raise UserError(f"critic_warmup_steps must be non-negative, got {config.critic_warmup_steps}")
     if config.critic_warmup_steps and not config.warm_start:

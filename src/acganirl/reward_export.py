@@ -1,7 +1,10 @@
 """The learned reward r_phi as a product: save, load, wrap an env with it, retrain a policy on it.
 
 A reward file (``reward.msgpack``) holds the network's parameters and
-architecture, the pair scaling it was trained with, and the env id. Loaded, it
+architecture, the pair scaling it was trained with, and the env id. The network
+is r_phi, or (``"kind": "discriminator"``, :func:`save_discriminator_reward`) an AC
+generator's D read as the reward the generator was paid, GAIL's and DAC's kind of
+reward, so that both retrain alike. Loaded, it
 is a plain callable ``reward(obs, action) -> r`` on batches in the environment's
 units, and :class:`LearnedRewardWrapper` puts it into any Gymnasium env.
 ``retrain`` trains a fresh policy from scratch on the frozen reward and
@@ -21,7 +24,8 @@ import jax
 import numpy as np
 from flax import serialization
 
-from acganirl.config import TrainConfig
+from acganirl.adversarial.discriminator import Discriminator, reward_from_logits
+from acganirl.config import GeneratorRewardConfig, TrainConfig
 from acganirl.demos import atomic_write_bytes
 from acganirl.errors import UserError
 from acganirl.irl.reward import RewardNet, read_reward
@@ -45,20 +49,45 @@ def save_reward(path: str | os.PathLike, reward, env_id: str) -> None:
     atomic_write_bytes(Path(path), serialization.msgpack_serialize(payload))
 
 
+def save_discriminator_reward(path: str | os.PathLike, params, config: GeneratorRewardConfig, scaler: PairScaler,
+                              env_id: str) -> None:
+    """Write an AC generator's D (its parameters ``params``, trained with ``config``) as the reward it paid the
+    generator: ``reward_from_logits`` of D's logit in ``config.reward_form``."""
+    payload = {
+        "format": "acganirl-reward-1",
+        "env_id": env_id,
+        "network": {"kind": "discriminator", "hidden": list(config.discriminator.hidden),
+                    "reward_form": config.reward_form},
+        "scaler": scaler.to_dict(),
+        "params": jax.device_get(params),
+    }
+    atomic_write_bytes(Path(path), serialization.msgpack_serialize(payload))
+
+
 class LearnedReward:
-    """r_phi(s, a) on raw observations and actions; jitted, batched or single."""
+    """r_phi(s, a) (or a generator's D reward) on raw observations and actions; jitted, batched or single."""
 
     def __init__(self, params, network: dict, scaler: PairScaler, env_id: str):
         self.env_id = env_id
         self.params = params
-        self.net = RewardNet(tuple(network["hidden"]), network["output"], bool(network["state_only"]))
-        self.heads = int(network.get("ensemble", 1))  # files written before ensembles hold one network
+        self.kind = network.get("kind", "r_phi")  # files written before D could be saved hold r_phi
+        if self.kind == "discriminator":
+            self.net, self.reward_form = Discriminator(tuple(network["hidden"])), network["reward_form"]
+            reward_from_logits(np.zeros(1), self.reward_form)  # an unknown form fails at load, not in training
+        elif self.kind == "r_phi":
+            self.net = RewardNet(tuple(network["hidden"]), network["output"], bool(network["state_only"]))
+            self.heads = int(network.get("ensemble", 1))  # files written before ensembles hold one network
+        else:
+            raise ValueError(f"unknown reward network kind {self.kind!r}")
         self.scaler = scaler
         self._apply = jax.jit(self.reward_fn)
 
     def reward_fn(self, params, obs, action, next_obs=None):
         """The :data:`acganirl.rl.ddpg.RewardFn` form, for training on the frozen reward (an ensemble's mean)."""
-        return read_reward(self.net, params, self.scaler.obs(obs), self.scaler.actions(action), self.heads)
+        obs, action = self.scaler.obs(obs), self.scaler.actions(action)
+        if self.kind == "discriminator":
+            return reward_from_logits(self.net.apply(params, obs, action), self.reward_form)
+        return read_reward(self.net, params, obs, action, self.heads)
 
     def __call__(self, obs, action, chunk: int = 8192) -> np.ndarray:
         """r_phi of one pair or a batch; a batch is scored ``chunk`` pairs at a time (bounded memory, few shapes)."""
@@ -217,7 +246,7 @@ def training_transitions(run_dir: str | os.PathLike):
     if not (Path(run_dir) / CONFIG).is_file():
         raise UserError(f"a retrain with a demonstration share needs the run folder's config.json: {run_dir} has none")
     demos, _, _ = demo_split(read_pipeline_config(RunDir.open_existing(run_dir)))
-    return ReplayBuffer.of_transitions(demos.obs, demos.actions, demos.rewards, demos.next_obs, demos.terminated)
+    return ReplayBuffer.of_demonstrations(demos)
 
 
 CHECK_TRANSITIONS = 50_000

@@ -20,6 +20,7 @@ from acganirl.adversarial.generator_reward import DiscriminatorReward, Generator
 from acganirl.config import TrainConfig
 from acganirl.envs import InteractionCounter, make_env
 from acganirl.pairs import PairScaler
+from acganirl.rl.buffer import ReplayBuffer
 from acganirl.rl.learner import Learner, LearnerResult
 from acganirl.rollout import rollout
 
@@ -27,18 +28,21 @@ from acganirl.rollout import rollout
 def train_generator(train: TrainConfig, reward: GeneratorRewardConfig, expert: dict[str, np.ndarray],
                     scaler: PairScaler, seed: int, env=None, counter: InteractionCounter | None = None,
                     run_dir: str | Path | None = None,
-                    reward_type: type[DiscriminatorReward] = DiscriminatorReward) -> tuple[Learner, LearnerResult]:
+                    reward_type: type[DiscriminatorReward] = DiscriminatorReward,
+                    demonstrations: ReplayBuffer | None = None) -> tuple[Learner, LearnerResult]:
     """Train the AC generator on ``expert`` pairs ({"obs", "actions"}, env units); return it and its result.
 
     ``env``: a Gymnasium id or a zero-argument factory (default ``train.env_id``), the same that
     :func:`virtual_episodes` then makes D_vir's env from. ``counter``: the run's interaction counter
     (default a new one; either way ``learner.counter``). With ``run_dir`` the generator checkpoints
     there and resumes from it (:meth:`~acganirl.rl.learner.Learner.resume_or_start`). ``reward_type``:
-    :class:`DiscriminatorReward` or a subclass that adds a known term to D's reward.
+    :class:`DiscriminatorReward` or a subclass that adds a known term to D's reward. ``demonstrations``: the
+    expert transitions that ``train.demo_share`` of every policy batch is drawn from, paid by D like the rest.
     """
     reward_learner = reward_type(reward, expert, scaler, seed)
     learner = Learner.resume_or_start(train.replace(seed=seed), None if run_dir is None else str(run_dir), env=env,
-                                      reward_learner=reward_learner, counter=counter)
+                                      reward_learner=reward_learner, counter=counter,
+                                      demonstrations=demonstrations)
     return learner, learner.run()
 
 

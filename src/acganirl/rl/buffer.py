@@ -49,6 +49,11 @@ class ReplayBuffer:
         buffer.size = len(obs)
         return buffer
 
+    @classmethod
+    def of_demonstrations(cls, demos) -> "ReplayBuffer":
+        """A full buffer of a :class:`~acganirl.demos.Demonstrations`' transitions (a learner's ``demonstrations``)."""
+        return cls.of_transitions(demos.obs, demos.actions, demos.rewards, demos.next_obs, demos.terminated)
+
     def sample_indices(self, rng: np.random.Generator, shape) -> np.ndarray:
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")

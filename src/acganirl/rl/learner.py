@@ -34,7 +34,7 @@ import optax
 from tqdm.auto import tqdm
 
 from acganirl import run_files
-from acganirl.config import TrainConfig, from_dict, to_dict
+from acganirl.config import TrainConfig, demo_pairs, demo_share_error, from_dict, to_dict
 from acganirl.envs import EVAL_SEED_OFFSET, InteractionCounter, evaluate, make_env, space_dims
 from acganirl.errors import NonFiniteLoss, UserError
 from acganirl.rl.buffer import ReplayBuffer
@@ -95,18 +95,8 @@ def check_config(config: TrainConfig) -> None:
         raise UserError(f"train_every * updates_per_step = {n:g} must be a whole multiple of policy_delay = {every}")
     if config.policy_average is not None and not 0 < config.policy_average <= 1:
         raise UserError(f"policy_average must be in (0, 1], got {config.policy_average}")
-    if not 0 <= config.demo_share < 1:
-        raise UserError(f"demo_share must be in [0, 1), got {config.demo_share}")
-    pairs = demo_pairs(config)
-    if config.demo_share and not 0 < pairs < config.agent.batch_size:
-        raise UserError(f"demo_share {config.demo_share:g} of a batch of {config.agent.batch_size} is {pairs} "
-                        "demonstration pairs: it must leave at least one of each kind")
-
-
-def demo_pairs(config: TrainConfig) -> int:
-    """The demonstration pairs in every policy batch: ``demo_share`` of the batch, rounded to the nearest pair
-    (halves up)."""
-    return int(np.floor(config.demo_share * config.agent.batch_size + 0.5))
+    if (why := demo_share_error(config)) is not None:
+        raise UserError(why)
 
 
 def episode_seed(seed: int, episode: int) -> int:
