@@ -1,5 +1,6 @@
 """Eqs. 11-15 on tiny inputs against float64 hand computations."""
 
+import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -140,16 +141,39 @@ def test_critic_warmup_steps_the_critic_and_its_target_only():
     assert abs(float(q.mean()) - 2.0) < 0.5 < abs(float(q_before.mean()) - 2.0)  # 1 / (1 - 0.5) = 2
 
 
+@pytest.mark.parametrize("layer_norm", [False, True])
 @pytest.mark.parametrize("n", [1, 2, 3])
-def test_critic_members_equal_the_vmapped_ensemble(n):
+def test_critic_members_equal_the_vmapped_ensemble(n, layer_norm):
     from acganirl.nets import CriticEnsemble, critic_members
 
     rng = np.random.default_rng(0)
     obs, action = jnp.asarray(rng.normal(size=(5, 3)), jnp.float32), jnp.asarray(rng.normal(size=(5, 2)), jnp.float32)
-    critic = CriticEnsemble((8, 8), n)
+    critic = CriticEnsemble((8, 8), n, layer_norm)
     params = critic.init(jax.random.key(1), obs, action)
+    names = {str(path[-2].key) for path, _ in jax.tree_util.tree_flatten_with_path(params)[0]}
+    assert ({"LayerNorm_0", "LayerNorm_1"} <= names) == layer_norm
     whole = np.asarray(critic.apply(params, obs, action))
     assert whole.shape == (n, 5)
     for first, expected in ((None, whole), (1, whole[:1])):
         got = np.asarray(critic_members(critic, params, obs, action, n=first))
         np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-6)
+
+
+def test_a_layer_normed_critic_normalises_each_hidden_layer():
+    """Dense, LayerNorm, ReLU: with LayerNorm's initial scale 1 and bias 0, a hidden layer's pre-activations have
+    mean 0 and variance 1 over its units for every input, however large the input."""
+    from acganirl.nets import MLP
+
+    net = MLP((16,), 1, layer_norm=True)
+    x = jnp.asarray(np.random.default_rng(0).normal(size=(4, 3)) * np.array([[1.0], [10.0], [100.0], [1000.0]]),
+                    jnp.float32)
+    params = net.init(jax.random.key(0), x)
+    _, inter = net.apply(params, x, capture_intermediates=lambda mdl, _: isinstance(mdl, nn.LayerNorm),
+                         mutable=["intermediates"])
+    (normed,) = inter["intermediates"]["LayerNorm_0"]["__call__"]
+    np.testing.assert_allclose(np.asarray(normed.mean(-1)), 0.0, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(normed.var(-1)), 1.0, rtol=1e-3)
+    out = np.asarray(net.apply(params, x))[:, 0]
+    plain = MLP((16,), 1)
+    plain_out = np.asarray(plain.apply(plain.init(jax.random.key(0), x), x))[:, 0]
+    assert np.abs(out).max() < 10 < np.abs(plain_out).max()  # the plain net's output grows with its input

@@ -38,6 +38,9 @@ class AgentConfig:
     """With ``td3``: std of the Gaussian smoothing noise on mu'(s'), as a fraction of the action half-range."""
     target_noise_clip: float = 0.5
     """With ``td3``: clip of the smoothing noise, as a fraction of the action half-range."""
+    critic_layer_norm: bool = False
+    """LayerNorm in each hidden layer of the critic (Ball et al. 2023, RLPD): it bounds Q on actions that no
+    transition of the batch took, the overestimation that a batch of demonstration transitions invites."""
     scan_unroll: int = 2
     """Scan steps unrolled per loop iteration of the jitted update (2 ran 15% faster than 1 on the 2-core development CPU; BENCHMARKS.md)."""
 

@@ -10,15 +10,20 @@ import jax.numpy as jnp
 
 
 class MLP(nn.Module):
-    """Fully connected layers with ReLU, then a linear output of width ``out``."""
+    """Fully connected layers with ReLU, then a linear output of width ``out``; with ``layer_norm``, each
+    hidden layer is Dense, LayerNorm, ReLU."""
 
     hidden: Sequence[int]
     out: int
+    layer_norm: bool = False
 
     @nn.compact
     def __call__(self, x):
         for width in self.hidden:
-            x = nn.relu(nn.Dense(width)(x))
+            x = nn.Dense(width)(x)
+            if self.layer_norm:
+                x = nn.LayerNorm()(x)
+            x = nn.relu(x)
         return nn.Dense(self.out)(x)
 
 
@@ -42,13 +47,15 @@ class Actor(nn.Module):
 
 
 class Critic(nn.Module):
-    """Action value Q_phi(s, a): fully connected ReLU layers on [s, a], scalar output."""
+    """Action value Q_phi(s, a): fully connected ReLU layers on [s, a], scalar output (LayerNorm in each
+    hidden layer with ``layer_norm``)."""
 
     hidden: Sequence[int]
+    layer_norm: bool = False
 
     @nn.compact
     def __call__(self, obs, action):
-        return MLP(self.hidden, 1)(jnp.concatenate([obs, action], axis=-1))[..., 0]
+        return MLP(self.hidden, 1, self.layer_norm)(jnp.concatenate([obs, action], axis=-1))[..., 0]
 
 
 class CriticEnsemble(nn.Module):
@@ -60,11 +67,12 @@ class CriticEnsemble(nn.Module):
 
     hidden: Sequence[int]
     n: int
+    layer_norm: bool = False
 
     @nn.compact
     def __call__(self, obs, action):
         if self.n == 1:
-            return Critic(self.hidden)(obs, action)[None]
+            return Critic(self.hidden, self.layer_norm)(obs, action)[None]
         ensemble = nn.vmap(
             Critic,
             variable_axes={"params": 0},
@@ -73,7 +81,7 @@ class CriticEnsemble(nn.Module):
             out_axes=0,
             axis_size=self.n,
         )
-        return ensemble(self.hidden)(obs, action)
+        return ensemble(self.hidden, self.layer_norm)(obs, action)
 
 
 def critic_members(critic: CriticEnsemble, params, obs, action, n: int | None = None):
@@ -85,6 +93,6 @@ def critic_members(critic: CriticEnsemble, params, obs, action, n: int | None = 
     if critic.n == 1:
         return critic.apply(params, obs, action)
     stacked = params["params"]["VmapCritic_0"]
-    plain = Critic(critic.hidden)
+    plain = Critic(critic.hidden, critic.layer_norm)
     return jnp.stack([plain.apply({"params": jax.tree.map(lambda p, i=i: p[i], stacked)}, obs, action)
                       for i in range(n)])

@@ -76,7 +76,7 @@ class DDPG:
         self.half_range = (self.high - self.low) / 2
         self.reward_fn = reward_fn
         self.actor = Actor(config.hidden, tuple(map(float, self.low)), tuple(map(float, self.high)))
-        self.critic = CriticEnsemble(config.hidden, config.n_critics)
+        self.critic = CriticEnsemble(config.hidden, config.n_critics, config.critic_layer_norm)
         self.actor_tx = optax.adam(config.actor_lr)
         self.critic_tx = optax.adam(config.critic_lr)
         self.act = jax.jit(self._act)
