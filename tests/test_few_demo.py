@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from acganirl.bench.runspec import expand
-from acganirl.bench.suites import FEW_DEMO, FEW_DEMO_ENVS, FEW_DEMO_SHARE, SUITES, Setting, suite_from_dict, suite_to_dict
+from acganirl.bench.suites import FEW_DEMO, FEW_DEMO_ENVS, FEW_DEMO_SHARE, FEW_DEMO_SHARE_LN, SUITES, Setting, suite_from_dict, suite_to_dict
 from acganirl.config import MaxEntConfig, TrainConfig
 from acganirl.demos import from_episodes
 from acganirl.errors import UserError
@@ -102,13 +102,16 @@ def test_the_few_demo_suite_expands_to_its_protocol():
     whole = [s for s in specs if s.setting == "1 episode"]
     subsampled = [s for s in specs if s.setting == "4 episodes, 1 in 20"]
     shared = [s for s in specs if s.setting == FEW_DEMO_SHARE]
-    assert len(whole) == 4 * 4 * 3 and len(subsampled) == 2 * 4 * 3 and len(shared) == 4 * 3
-    assert {s.env_id for s in subsampled} == {"Hopper-v5", "Walker2d-v5"} and {s.algo for s in shared} == {"ac-gan-irl"}
+    normed = [s for s in specs if s.setting == FEW_DEMO_SHARE_LN]
+    assert len(whole) == 4 * 4 * 3 and len(subsampled) == 2 * 4 * 3 and len(shared) == len(normed) == 4 * 3
+    assert {s.env_id for s in subsampled} == {"Hopper-v5", "Walker2d-v5"}
+    assert {s.algo for s in shared + normed} == {"ac-gan-irl"}
     for s in specs:
         c = s.config
         assert c.total_steps == 300_000 and c.expert_level == "set" and c.demo_set == f"{s.env_id}-strong"
         assert (c.n_demos, c.demo_subsample) == ((4, 20) if s in subsampled else (1, 1))
-        assert (c.generator.demo_share, c.policy.demo_share) == ((0.5, 0.5) if s in shared else (0.0, 0.0))
+        assert (c.generator.demo_share, c.policy.demo_share) == ((0.5, 0.5) if s in shared + normed else (0.0, 0.0))
+        assert c.generator.agent.critic_layer_norm == c.policy.agent.critic_layer_norm == (s in normed)
     assert len({s.key for s in specs}) == len(specs)
     assert SUITES["few-demo"].normalised
 
