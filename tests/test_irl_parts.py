@@ -116,14 +116,22 @@ def test_noise_gan_matches_the_moments_of_a_gaussian_dataset():
     data = {"obs": rng.normal([2.0, -1.0], [0.5, 2.0], (4000, 2)).astype(np.float32),
             "actions": np.clip(rng.normal(0.3, 0.2, (4000, 1)), -1, 1).astype(np.float32)}
     scaler = PairScaler.from_data(data["obs"], np.array([-1.0]), np.array([1.0]))
-    gan = NoiseGAN(GANConfig(hidden=(64, 64), steps=3000), scaler, 2, 1)
-    state, history = gan.train(gan.init(jax.random.key(0)), data, np.random.default_rng(1))
-    fake = gan.sample(state, 4000, seed=2)
+    gan = NoiseGAN(GANConfig(hidden=(64, 64), steps=2000), scaler, 2, 1)
+    more = NoiseGAN(GANConfig(hidden=(64, 64), steps=100), scaler, 2, 1)
+    rng = np.random.default_rng(1)
+    state, history = gan.train(gan.init(jax.random.key(0)), data, rng)
+    # A GAN's iterate oscillates about the data, and the thread count's float rounding shifts the oscillation (one
+    # core against two moved the last iterate's action mean from 0.03 to 0.23 off; iterates 100 steps apart swing
+    # from 0.07 to 0.51): the moments are read from the iterates at steps 2,100-3,000, 100 apart, pooled.
+    samples = []
+    for i in range(10):
+        state, late = more.train(state, data, rng)
+        history += late
+        samples.append(gan.sample(state, 1000, seed=2 + i))
+    fake = {k: np.concatenate([s[k] for s in samples]) for k in ("obs", "actions")}
     np.testing.assert_allclose(fake["obs"].mean(0), [2.0, -1.0], atol=0.3)
     np.testing.assert_allclose(fake["obs"].std(0), [0.5, 2.0], rtol=0.3)
-    # The last iterate of a GAN oscillates about the data, and one thread's float rounding against two moves this
-    # mean by a few hundredths: within 0.15 (0.75 of the actions' std), where the untrained generator is 0.56 off.
-    assert abs(fake["actions"].mean() - 0.3) < 0.15
+    assert abs(fake["actions"].mean() - 0.3) < 0.15  # 0.75 of the actions' std; the untrained generator is 0.56 off
     assert 0.3 < history[-1]["disc_accuracy_expert"] < 0.8  # D near chance: the generator caught up
 
 
