@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 from pathlib import Path
 
 import jax
@@ -23,7 +22,7 @@ import numpy as np
 from acganirl.config import AgentConfig
 from acganirl.rl.ddpg import DDPG, td_target
 from acganirl.rl.normalizer import normalize
-from throughput import random_batch, report  # noqa: E402  (benchmarks/, run as a script)
+from throughput import alternating_rates, random_batch, report  # noqa: E402  (benchmarks/, run as a script)
 
 
 class VmappedPair(DDPG):
@@ -59,19 +58,7 @@ def main() -> None:
     box = dict(obs_dim=obs_dim, low=-np.ones(act_dim), high=np.ones(act_dim))
     agents = {"vmapped pair": VmappedPair(cfg, **box), "member by member": DDPG(cfg, **box)}
     batch = random_batch(agents["member by member"], args.steps, obs_dim, act_dim, np.random.default_rng(0))
-    stats = (np.zeros(obs_dim, np.float32), np.ones(obs_dim, np.float32))
-    states, first_call, seconds = {}, {}, {name: [] for name in agents}
-    for name, agent in agents.items():  # the first call compiles; its losses must agree between the two
-        states[name], metrics = agent.update(agent.init(jax.random.key(0)), batch, stats)
-        first_call[name] = {k: float(v) for k, v in metrics.items()}
-    for _ in range(args.rounds):
-        for name, agent in agents.items():
-            start = time.perf_counter()
-            states[name], metrics = agent.update(states[name], batch, stats)
-            jax.block_until_ready(metrics)
-            seconds[name].append(time.perf_counter() - start)
-    rates = {name: {"best_steps_per_s": args.steps / min(s), "median_steps_per_s": args.steps / float(np.median(s))}
-             for name, s in seconds.items()}
+    first_call, rates = alternating_rates(agents, batch, args.steps, obs_dim, args.rounds)
     results = {"setting": {"td3": True, "batch": cfg.batch_size, "hidden": list(cfg.hidden), "obs_dim": obs_dim,
                            "act_dim": act_dim, "steps_per_call": args.steps, "rounds": args.rounds},
                "load_average_at_start": os.getloadavg()[0], "first_call_metrics": first_call, "rates": rates,

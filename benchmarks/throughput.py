@@ -105,6 +105,27 @@ def update_rate(agent: DDPG, obs_dim: int, act_dim: int, steps_per_call: int, ca
     return steps_per_s, steps_per_s * flops_per_step / 1e9, flops_per_step
 
 
+def alternating_rates(agents: dict[str, DDPG], batch: dict, steps: int, obs_dim: int,
+                      rounds: int) -> tuple[dict, dict]:
+    """Each agent's update on the same pre-sampled ``batch`` of ``steps`` gradient steps, one call per agent per
+    round, alternating, so all see the same machine: (the first call's metrics, which also compiles, and the best
+    and median gradient steps per second over ``rounds`` calls), by agent name."""
+    stats = (np.zeros(obs_dim, np.float32), np.ones(obs_dim, np.float32))
+    states, first_call, seconds = {}, {}, {name: [] for name in agents}
+    for name, agent in agents.items():
+        states[name], metrics = agent.update(agent.init(jax.random.key(0)), batch, stats)
+        first_call[name] = {k: float(v) for k, v in metrics.items()}
+    for _ in range(rounds):
+        for name, agent in agents.items():
+            start = time.perf_counter()
+            states[name], metrics = agent.update(states[name], batch, stats)
+            jax.block_until_ready(metrics)
+            seconds[name].append(time.perf_counter() - start)
+    rates = {name: {"best_steps_per_s": steps / min(s), "median_steps_per_s": steps / float(np.median(s))}
+             for name, s in seconds.items()}
+    return first_call, rates
+
+
 def batch_scaling(obs_dim: int, act_dim: int, low, high, batches=(64, 256, 1024), steps: int = 500) -> dict:
     """Milliseconds per gradient step at several batch sizes, and the per-step cost that does not
     grow with the batch (the intercept of a line through the two largest): optimiser and target
