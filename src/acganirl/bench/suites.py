@@ -209,9 +209,10 @@ FEW_DEMO = Suite(
                     settings=("1 episode",)),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
                 "20 transitions (DAC's protocol) on two; the recommended row from one episode with half of every "
-                "batch of its learners from that episode, with and without LayerNorm in their critics; 300,000 interactions per run; normalised returns, their "
-                "interquartile mean over tasks with stratified bootstrap intervals; the recommended row's reward "
-                "from one episode retrained from scratch on Hopper-v5 and Walker2d-v5 by the env's expert recipe.")
+                "batch of its learners from that episode, with and without LayerNorm in their critics; 300,000 "
+                "interactions per run; normalised returns, their interquartile mean over tasks with stratified "
+                "bootstrap intervals; the recommended row's reward from one episode retrained from scratch on "
+                "Hopper-v5 and Walker2d-v5 by the env's expert recipe.")
 
 SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE, FEW_DEMO)}
 
