@@ -153,12 +153,13 @@ def test_a_retrain_folders_status_follows_its_files(tmp_path):
 
 def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episode_on_hopper_and_walker(tmp_path):
     """Item 4 of the few-demo protocol as its suite defines it: with every run finished, the retrain stage picks
-    the AC-GAN-IRL runs of the one-episode setting on Hopper-v5 and Walker2d-v5, seeds 0-2, and nothing else."""
+    the AC-GAN-IRL runs of the one-episode and the LayerNorm settings on Hopper-v5 and Walker2d-v5, seeds 0-2, and
+    nothing else, each retrained by the env's expert recipe with half of every batch from the demonstrations."""
     from acganirl.bench.keys import Store
     from acganirl.bench.run_suite import plan
     from acganirl.bench.runspec import expand
     from acganirl.bench.retrain_stage import retrain_jobs
-    from acganirl.bench.suites import FEW_DEMO
+    from acganirl.bench.suites import FEW_DEMO, FEW_DEMO_SHARE_LN
 
     jobs = plan(expand(FEW_DEMO), Store(tmp_path / "store"))
     for job in jobs:  # a finished run's two files
@@ -167,18 +168,21 @@ def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episod
         (job.path / "metrics.csv").write_text("interactions\n")
     picked = {(j.specs[0].algo, j.specs[0].env_id, j.specs[0].setting, j.specs[0].seed)
               for j in retrain_jobs(jobs, FEW_DEMO.retrain)}
-    assert picked == {("ac-gan-irl", env, "1 episode", seed) for env in ("Hopper-v5", "Walker2d-v5")
-                      for seed in (0, 1, 2)}
+    assert picked == {("ac-gan-irl", env, setting, seed) for env in ("Hopper-v5", "Walker2d-v5")
+                      for setting in ("1 episode", FEW_DEMO_SHARE_LN) for seed in (0, 1, 2)}
     assert FEW_DEMO.retrain.steps == 300_000 and FEW_DEMO.retrain.seed == 1 and FEW_DEMO.retrain.learner == "expert"
-    assert {j.path.name for j in retrain_jobs(jobs, FEW_DEMO.retrain)} == {"retrain-expert-s1"}
-    (job,) = [j for j in retrain_jobs(jobs, FEW_DEMO.retrain) if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0]
-    assert job.config == {"retrain": {"steps": 300_000, "seed": 1, "learner": "expert"}}  # acganirl retrain --learner expert
-    policy = dataclasses.replace(FEW_DEMO.retrain, learner="policy")
-    assert {j.path.name for j in retrain_jobs(jobs, policy)} == {"retrain-s1"}
-    mixed = dataclasses.replace(FEW_DEMO.retrain, demo_share=0.5)  # acganirl retrain --learner expert --demo-share 0.5
-    (job,) = [j for j in retrain_jobs(jobs, mixed) if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0]
-    assert job.path.name == "retrain-expert-demos0.5-s1" and job.config["retrain"]["demo_share"] == 0.5
+    assert {j.path.name for j in retrain_jobs(jobs, FEW_DEMO.retrain)} == {"retrain-expert-demos0.5-s1"}
+    (job,) = [j for j in retrain_jobs(jobs, FEW_DEMO.retrain)
+              if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0 and j.specs[0].setting == "1 episode"]
+    # acganirl retrain --learner expert --demo-share 0.5
+    assert job.config == {"retrain": {"steps": 300_000, "seed": 1, "learner": "expert", "demo_share": 0.5}}
     assert job.label.startswith("retrain s1 (expert settings, 0.5 of each batch from the demonstrations) of ")
+    alone = dataclasses.replace(FEW_DEMO.retrain, demo_share=0.0)  # acganirl retrain --learner expert
+    (job,) = [j for j in retrain_jobs(jobs, alone)
+              if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0 and j.specs[0].setting == "1 episode"]
+    assert job.path.name == "retrain-expert-s1" and job.config == {"retrain": {"steps": 300_000, "seed": 1, "learner": "expert"}}
+    policy = dataclasses.replace(alone, learner="policy")
+    assert {j.path.name for j in retrain_jobs(jobs, policy)} == {"retrain-s1"}
 
 
 def test_a_retrain_folder_without_a_checkpoint_is_started_again_unless_it_holds_a_finished_result(tmp_path):

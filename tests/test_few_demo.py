@@ -103,9 +103,9 @@ def test_the_few_demo_suite_expands_to_its_protocol():
     subsampled = [s for s in specs if s.setting == "4 episodes, 1 in 20"]
     shared = [s for s in specs if s.setting == FEW_DEMO_SHARE]
     normed = [s for s in specs if s.setting == FEW_DEMO_SHARE_LN]
-    assert len(whole) == 4 * 4 * 3 and len(subsampled) == 2 * 4 * 3 and len(shared) == len(normed) == 4 * 3
+    assert len(whole) == 4 * 4 * 3 and len(subsampled) == 2 * 4 * 3 and len(shared) == 4 * 3 and len(normed) == 3 * 4 * 3
     assert {s.env_id for s in subsampled} == {"Hopper-v5", "Walker2d-v5"}
-    assert {s.algo for s in shared + normed} == {"ac-gan-irl"}
+    assert {s.algo for s in shared} == {"ac-gan-irl"} and {s.algo for s in normed} == {"ac-gan-irl", "irl", "gan-irl"}
     for s in specs:
         c = s.config
         assert c.total_steps == 300_000 and c.expert_level == "set" and c.demo_set == f"{s.env_id}-strong"

@@ -193,7 +193,8 @@ FEW_DEMO_SHARE = "1 episode, demo share 0.5"
 """The setting whose learners, the AC generator and pi_k, draw half of every batch from the one episode
 (``demo_share``, paid by D and by r_phi); the recommended row's only."""
 FEW_DEMO_SHARE_LN = "1 episode, demo share 0.5, critic LayerNorm"
-"""The share setting with LayerNorm in both learners' critics (``agent.critic_layer_norm``), as RLPD pairs them."""
+"""The share setting with LayerNorm in both learners' critics (``agent.critic_layer_norm``), as RLPD pairs them; its
+IRL and GAN-IRL rows take both in pi_k, so that the three rows differ only in their virtual pairs."""
 _SHARE = {"n_demos": 1, "generator.demo_share": 0.5, "policy.demo_share": 0.5}
 FEW_DEMO = Suite(
     name="few-demo", preset="few-demo", algos=ALGOS, envs=FEW_DEMO_ENVS, seeds=(0, 1, 2),
@@ -203,16 +204,18 @@ FEW_DEMO = Suite(
               Setting("4 episodes, 1 in 20", {"n_demos": 4, "demo_subsample": 20}, envs=("Hopper-v5", "Walker2d-v5")),
               Setting(FEW_DEMO_SHARE, _SHARE, algos=("ac-gan-irl",)),
               Setting(FEW_DEMO_SHARE_LN, {**_SHARE, "generator.agent.critic_layer_norm": True,
-                                          "policy.agent.critic_layer_norm": True}, algos=("ac-gan-irl",))),
+                                          "policy.agent.critic_layer_norm": True},
+                      algos=("ac-gan-irl", "irl", "gan-irl"))),
     metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
     retrain=Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",), envs=("Hopper-v5", "Walker2d-v5"),
-                    settings=("1 episode",)),
+                    settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
                 "20 transitions (DAC's protocol) on two; the recommended row from one episode with half of every "
-                "batch of its learners from that episode, with and without LayerNorm in their critics; 300,000 "
-                "interactions per run; normalised returns, their interquartile mean over tasks with stratified "
-                "bootstrap intervals; the recommended row's reward from one episode retrained from scratch on "
-                "Hopper-v5 and Walker2d-v5 by the env's expert recipe.")
+                "batch of its learners from that episode, with and without LayerNorm in their critics, and the IRL "
+                "and GAN-IRL rows with the share and LayerNorm in pi_k; 300,000 interactions per run; normalised "
+                "returns, their interquartile mean over tasks with stratified bootstrap intervals; the recommended "
+                "row's reward from one episode, and the LayerNorm setting's, retrained from scratch on Hopper-v5 "
+                "and Walker2d-v5 by the env's expert recipe with half of every batch from the episode.")
 
 SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE, FEW_DEMO)}
 
