@@ -11,7 +11,7 @@ With ``--compare-flags``, the update's rate is also measured in a fresh process 
 backend switches in :data:`FLAG_VARIANTS` (alternating, two rounds), with the first call's losses, which
 show whether a switch changed the compiled code at all.
 
-    python benchmarks/update_ops.py --env Walker2d-v5 --compare-flags --out benchmarks/results/update-ops.json
+    python benchmarks/update_ops.py --env Walker2d-v5 --compare-flags --out benchmarks/results/update-ops-walker.json
 """
 
 from __future__ import annotations
