@@ -116,6 +116,23 @@ def test_the_few_demo_suite_expands_to_its_protocol():
     assert SUITES["few-demo"].normalised
 
 
+def test_the_share_and_layernorm_preset_is_the_suites_layernorm_setting():
+    """A run of ``--preset few-demo-share-ln`` with one demonstration is the suite's run of that setting: the
+    same resolved config, so the same key, and the benchmarks measured it."""
+    from acganirl.bench.keys import config_key
+    from acganirl.bench.runspec import apply_overrides
+    from acganirl.presets import preset_config
+
+    normed = [s for s in expand(FEW_DEMO) if s.setting == FEW_DEMO_SHARE_LN]
+    for s in normed:
+        config = preset_config("few-demo-share-ln", algo=s.algo, env_id=s.env_id, seed=s.seed)
+        for overrides in (FEW_DEMO.common, FEW_DEMO.per_env[s.env_id], {"n_demos": 1}):
+            config = apply_overrides(config, overrides, "test")
+        assert config_key(config) == s.key  # the key leaves out only progress and checkpointing
+    few = preset_config("few-demo", algo="ac-gan-irl", env_id="Hopper-v5")
+    assert few.generator.demo_share == 0 and not few.policy.agent.critic_layer_norm  # the few-demo preset stays
+
+
 def test_setting_envs_and_normalised_survive_a_suite_file():
     data = suite_to_dict(FEW_DEMO)
     again = suite_from_dict(json.loads(json.dumps(data)))
@@ -125,11 +142,12 @@ def test_setting_envs_and_normalised_survive_a_suite_file():
         suite_from_dict({**data, "normalised": "yes"})
 
 
-def test_the_few_demo_preset_runs_end_to_end_on_one_subsampled_episode(tmp_path):
+@pytest.mark.parametrize("preset", ["few-demo", "few-demo-share-ln"])
+def test_the_few_demo_presets_run_end_to_end_on_one_subsampled_episode(preset, tmp_path):
     from acganirl.pipeline import run_pipeline
     from acganirl.presets import preset_config
 
-    config = preset_config("few-demo", algo="ac-gan-irl", env_id="InvertedPendulum-v5", demo_set="InvertedPendulum-v5",
+    config = preset_config(preset, algo="ac-gan-irl", env_id="InvertedPendulum-v5", demo_set="InvertedPendulum-v5",
                            n_demos=1, demo_subsample=20, expert_level="set",
                            maxent=MaxEntConfig(hidden=(64, 64), batch_size=64, average=0.1, warmup_steps=100))
     assert config.generator.agent.td3 and config.policy.agent.td3 and config.warm_start

@@ -117,7 +117,24 @@ def few_demo(base: PipelineConfig) -> PipelineConfig:
                    warm_start_replay=True, maxent=replace(cfg.maxent, average=0.1, grad_penalty=10.0))
 
 
-PRESETS: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {"tuned": tuned, "paper": paper, "few-demo": few_demo}
+def few_demo_share_ln(base: PipelineConfig) -> PipelineConfig:
+    """The few-demo preset with half of every batch of both learners drawn from the run's training
+    demonstrations (``demo_share`` 0.5, paid by D in the generator and by r_phi in pi_k) and a LayerNorm in every
+    hidden layer of both critics (``critic_layer_norm``), the two as RLPD pairs them. It is the few-demo
+    suite's setting ``1 episode, demo share 0.5, critic LayerNorm`` (with ``n_demos`` 1), whose runs
+    BENCHMARKS.md reports ("The LayerNorm setting"): with the share alone, the Ant-v5 generator's critic,
+    fitted to the demonstration's actions only, overestimated the others and diverged; with both, each of
+    Hopper-v5, HalfCheetah-v5, Walker2d-v5 and Ant-v5 ended above 0.9 of the expert on the seeds run."""
+    cfg = few_demo(base)
+
+    def share_ln(train):
+        return train.replace(demo_share=0.5, agent=replace(train.agent, critic_layer_norm=True))
+
+    return replace(cfg, generator=share_ln(cfg.generator), policy=share_ln(cfg.policy))
+
+
+PRESETS: dict[str, Callable[[PipelineConfig], PipelineConfig]] = {
+    "tuned": tuned, "paper": paper, "few-demo": few_demo, "few-demo-share-ln": few_demo_share_ln}
 
 
 def preset_config(name: str, **fields) -> PipelineConfig:

@@ -1,7 +1,8 @@
 """A suite's jobs and the record of their attempts, shared by both runners (:mod:`.runner`, :mod:`.ray_runner`).
 
 Every attempt is recorded in the run directory's ``bench.json``; a run whose last attempt
-failed also gets ``error.json``, which its next successful attempt removes.
+failed also gets ``error.json``, which its next successful attempt removes. A runner claims a job's
+folder (:mod:`.claim`) before each attempt, so that a second bench process on the same store leaves it alone.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from acganirl.bench.claim import RunClaim, claim_file
 from acganirl.bench.runspec import RunSpec
 from acganirl.bench.status import RunStatus, run_status
 from acganirl.config import to_dict
@@ -49,9 +51,34 @@ def read_record(path: Path) -> dict:
         return {"attempts": []}
 
 
+def claim(job: Job, log) -> RunClaim | None:
+    """This process's claim on the job's folder for one attempt, or None (and a line in the log) where another
+    bench process runs it now or finished it since this one planned it."""
+    held = RunClaim.take(job.path)
+    if held is None:
+        log(f"  skip  {job.label}: another bench process is running it ({held_by(job.path)})")
+        return None
+    if job.status == "finished":
+        held.release()
+        log(f"  skip  {job.label}: another bench process finished it after this one planned it")
+        return None
+    return held
+
+
+def held_by(run_dir: Path) -> str:
+    """Who holds the claim on ``run_dir``, as its lock file says."""
+    try:
+        return f"process {int(claim_file(run_dir).read_text())}"
+    except (OSError, ValueError):
+        return "its lock file is " + str(claim_file(run_dir))
+
+
 def record_attempt(job: Job, attempt: dict) -> None:
-    """Append the attempt to ``bench.json``; write or remove ``error.json``."""
-    job.attempts.append(attempt)
+    """Append the attempt to ``bench.json`` as it is on disk now (another bench process may have added to it
+    since this one planned the job); write or remove ``error.json``. A record shorter than the one read at
+    planning was removed with its folder by an attempt that started the run clean, and the earlier one stands."""
+    on_disk = read_record(job.path).get("attempts", [])
+    job.attempts = [*max(on_disk, job.attempts, key=len), attempt]
     job.path.mkdir(parents=True, exist_ok=True)
     write_json(job.path / BENCH_RECORD, {"key": job.key, "status": "finished" if attempt["ok"] else "failed",
                                          "attempts": job.attempts})

@@ -20,7 +20,7 @@ import uuid
 from pathlib import Path
 
 from acganirl.bench.attempt import RETRAIN_TASK, one_line, run_attempt
-from acganirl.bench.jobs import Job, replace_dir, report_attempt
+from acganirl.bench.jobs import Job, claim, replace_dir, report_attempt
 from acganirl.errors import UserError
 
 CONNECT_TIMEOUT_S = 10.0
@@ -75,9 +75,13 @@ def execute_on_ray(jobs: list[Job], retries: int, address: str | None, workers: 
             tokens[root] = (root / f"{TOKEN_PREFIX}{uuid.uuid4().hex}", uuid.uuid4().hex)
             tokens[root][0].write_text(tokens[root][1])
         task = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(ray_attempt)
-        pending = {}
+        pending, claims = {}, {}
 
         def submit(job: Job, number: int) -> None:
+            held = claim(job, log)
+            if held is None:
+                return
+            claims[job.key] = held
             token_file, token = tokens[job.path.parent]
             packed = pack(job.path) if job.path.is_dir() and RETRAIN_TASK not in job.config else None
             ref = task.remote(job.config, str(job.path.resolve()), str(token_file.resolve()), token, packed)
@@ -97,9 +101,13 @@ def execute_on_ray(jobs: list[Job], retries: int, address: str | None, workers: 
             if result["packed"] is not None:
                 with tempfile.TemporaryDirectory(dir=job.path.parent) as tmp:
                     replace_dir(job.path, unpack(result["packed"], Path(tmp)))
-            if report_attempt(job, result["attempt"], number, retries, log):
+            again = report_attempt(job, result["attempt"], number, retries, log)
+            claims.pop(job.key).release()
+            if again:
                 submit(job, number + 1)
     finally:
+        for held in claims.values():  # interrupted: the tasks still out are abandoned
+            held.release()
         for token_file, _ in tokens.values():
             token_file.unlink(missing_ok=True)
         ray.shutdown()

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from acganirl.bench.generator_reuse import generator_key, generator_phases, start_from_generator_phase
-from acganirl.bench.jobs import Job, read_record
+from acganirl.bench.jobs import Job, claim, read_record
 from acganirl.bench.keys import Store, key_of_run_dir
 from acganirl.bench.records import load_outcomes
 from acganirl.bench.report import write_report
@@ -67,18 +67,28 @@ def phase_source(job: Job, phases: dict[str, Path]) -> Path | None:
 
 
 def reuse_generator_phases(jobs: list[Job], phases: dict[str, Path], log=print) -> None:
-    """Start each new AC-GAN-IRL job from the finished generator phase of its generator settings."""
+    """Start each new AC-GAN-IRL job from the finished generator phase of its generator settings (under the
+    job's claim, so that a second bench process never copies into a run this one started)."""
     for job in jobs:
-        source = phase_source(job, phases)
-        if source is None:
+        if phase_source(job, phases) is None or (held := claim(job, log)) is None:
             continue
         try:
-            start_from_generator_phase(job.specs[0].config, job.path, source)
-        except (OSError, ValueError, UserError) as exc:  # the run makes its own phase instead
-            shutil.rmtree(job.path, ignore_errors=True)
-            log(f"  {job.label}: not started from {source.name} ({exc}); it makes its own generator phase")
-            continue
-        log(f"  {job.label}: its generator phase and D_vir are copied from {source.name}")
+            copy_generator_phase(job, phase_source(job, phases), log)
+        finally:
+            held.release()
+
+
+def copy_generator_phase(job: Job, source: Path | None, log) -> None:
+    """Start ``job``'s run from the generator phase of ``source`` (None: the job is not new any more)."""
+    if source is None:
+        return
+    try:
+        start_from_generator_phase(job.specs[0].config, job.path, source)
+    except (OSError, ValueError, UserError) as exc:  # the run makes its own phase instead
+        shutil.rmtree(job.path, ignore_errors=True)
+        log(f"  {job.label}: not started from {source.name} ({exc}); it makes its own generator phase")
+        return
+    log(f"  {job.label}: its generator phase and D_vir are copied from {source.name}")
 
 
 def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str = "local", workers: int = 1,

@@ -17,7 +17,7 @@ from collections import deque
 from contextlib import contextmanager
 
 from acganirl.bench.attempt import run_attempt
-from acganirl.bench.jobs import Job, report_attempt
+from acganirl.bench.jobs import Job, claim, report_attempt
 from acganirl.errors import UserError
 
 RUNNERS = ("local", "ray")
@@ -83,6 +83,9 @@ def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
         while pending or running:
             while pending and len(running) < workers:
                 job, number = pending.popleft()
+                held = claim(job, log)
+                if held is None:
+                    continue
                 cpus = free_slots.popleft()
                 where = "" if cpus is None else f" on CPUs {','.join(map(str, cpus))}"
                 log(f"  start {job.label} ({job.status}) in {job.path}{where}")
@@ -92,21 +95,26 @@ def execute_locally(jobs: list[Job], workers: int, retries: int, log) -> None:
                 with blas_threads(cpus):
                     process.start()
                 send.close()
-                running[process.sentinel] = (job, number, process, receive, cpus)
+                running[process.sentinel] = (job, number, process, receive, cpus, held)
+            if not running:
+                continue
             for sentinel in mp.connection.wait(list(running)):
-                job, number, process, receive, cpus = running.pop(sentinel)
+                job, number, process, receive, cpus, held = running.pop(sentinel)
                 free_slots.append(cpus)
                 attempt = receive.recv() if receive.poll() else None
                 process.join()
                 receive.close()
                 if attempt is None:
                     attempt = died(process.exitcode, cpus)
-                if report_attempt(job, attempt, number, retries, log):
+                again = report_attempt(job, attempt, number, retries, log)
+                held.release()
+                if again:
                     pending.append((job, number + 1))
     finally:
-        for job, _, process, _, _ in running.values():  # interrupted: stop the workers this call started
+        for job, _, process, _, _, held in running.values():  # interrupted: stop the workers this call started
             process.terminate()
             process.join()
+            held.release()
 
 
 def died(exitcode: int | None, cpus: tuple[int, ...] | None) -> dict:
