@@ -124,7 +124,8 @@ def few_demo_share_ln(base: PipelineConfig) -> PipelineConfig:
     suite's setting ``1 episode, demo share 0.5, critic LayerNorm`` (with ``n_demos`` 1), whose runs
     BENCHMARKS.md reports ("The LayerNorm setting"): with the share alone, the Ant-v5 generator's critic,
     fitted to the demonstration's actions only, overestimated the others and diverged; with both, each of
-    Hopper-v5, HalfCheetah-v5, Walker2d-v5 and Ant-v5 ended above 0.9 of the expert on the seeds run."""
+    Hopper-v5, HalfCheetah-v5, Walker2d-v5 and Ant-v5 ended above 0.9 of the expert on seeds 0-2, each run
+    first at 0.9 within 100,000 interactions."""
     cfg = few_demo(base)
 
     def share_ln(train):

@@ -73,15 +73,14 @@ def reuse_generator_phases(jobs: list[Job], phases: dict[str, Path], log=print) 
         if phase_source(job, phases) is None or (held := claim(job, log)) is None:
             continue
         try:
-            copy_generator_phase(job, phase_source(job, phases), log)
+            if (source := phase_source(job, phases)) is not None:  # still new now that it is claimed
+                copy_generator_phase(job, source, log)
         finally:
             held.release()
 
 
-def copy_generator_phase(job: Job, source: Path | None, log) -> None:
-    """Start ``job``'s run from the generator phase of ``source`` (None: the job is not new any more)."""
-    if source is None:
-        return
+def copy_generator_phase(job: Job, source: Path, log) -> None:
+    """Start ``job``'s run from the generator phase of ``source``."""
     try:
         start_from_generator_phase(job.specs[0].config, job.path, source)
     except (OSError, ValueError, UserError) as exc:  # the run makes its own phase instead
