@@ -172,12 +172,13 @@ def test_a_second_invocation_makes_no_new_run(smoke, capsys):
 
 @pytest.mark.bench
 def test_report_only_lists_failed_unfinished_and_unreadable_runs_in_the_sample_quality_section(smoke, tmp_path):
-    """A store (links to the smoke runs) where one run failed, one did not run and one lost its D_vir."""
+    """A store (links to the smoke runs) where one run failed, one did not run, one lost its D_vir and one lost
+    its D_vir but kept the record of its measurement."""
     root, _, _ = smoke
     suite = dataclasses.replace(SMOKE, name="smoke-samples", algos=("ac-gan-irl", "gan-irl"))
     specs = {(s.algo, s.seed, s.setting): s for s in expand(suite)}
-    failed, unread, missing = (specs["ac-gan-irl", 1, "lr=3e-4"], specs["gan-irl", 1, "lr=3e-4"],
-                               specs["ac-gan-irl", 1, "lr=1e-3"])
+    failed, unread, missing, recorded = (specs["ac-gan-irl", 1, "lr=3e-4"], specs["gan-irl", 1, "lr=3e-4"],
+                                         specs["ac-gan-irl", 1, "lr=1e-3"], specs["ac-gan-irl", 0, "lr=1e-3"])
     made = Store(root / "store").by_key
     store = tmp_path / "store"
     store.mkdir()
@@ -188,6 +189,9 @@ def test_report_only_lists_failed_unfinished_and_unreadable_runs_in_the_sample_q
             shutil.copy(source / "config.json", target)
             (target / "error.json").write_text(json.dumps({"error": "RuntimeError: boom", "attempts": 1}))
         elif spec is unread:
+            shutil.copytree(source, target, ignore=shutil.ignore_patterns("virtual_demos.npz", "sample_quality.json"))
+        elif spec is recorded:
+            assert (source / "sample_quality.json").is_file()  # the smoke suite's report measured it
             shutil.copytree(source, target, ignore=shutil.ignore_patterns("virtual_demos.npz"))
         elif spec is not missing:
             os.symlink(source, target)
@@ -205,6 +209,13 @@ def test_report_only_lists_failed_unfinished_and_unreadable_runs_in_the_sample_q
     assert [table_row(first, run)[2] for run in ("ac-gan-irl s0", "gan-irl s0")] == ["finished", "finished"]
     rows = {(r["setting"], r["run"]): r for r in read_csv(out / "sample_quality.csv")}
     assert rows["lr=3e-4", "gan-irl s1"]["error"].count("\n") == 0 and not rows["lr=3e-4", "gan-irl s1"]["mmd2"]
+    measured_then = sample_quality_tables((root / "out" / "report.md").read_text())[
+        "InvertedPendulum-v5, setting `lr=1e-3`"]
+    assert table_row(second, "ac-gan-irl s0")[2] == "finished, recorded"
+    assert table_row(second, "ac-gan-irl s0")[3:] == table_row(measured_then, "ac-gan-irl s0")[3:]
+    recalled = rows["lr=1e-3", "ac-gan-irl s0"]
+    assert recalled["status"] == "finished, recorded" and recalled["mmd2"]
+    assert "sample-quality/InvertedPendulum-v5-lr_1e-3/sample_quality.png" in second  # its panel, from the record
 
 
 @pytest.mark.bench

@@ -1,6 +1,7 @@
 """Virtual sample quality: the two-sample statistics on known distributions, the held-out split, the samples command."""
 
 import csv
+import dataclasses
 import json
 
 import numpy as np
@@ -109,3 +110,30 @@ def test_samples_bad_input_is_one_line(tmp_path, capsys, case, message):
     assert main(["samples", str(run), "--out", str(tmp_path / "out")]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("acganirl: error: ") and message in lines[0], lines
+
+
+def test_a_record_gives_back_the_rows_and_the_panel_it_kept_and_only_for_its_parameters(tmp_path):
+    from acganirl.errors import UserError
+    from acganirl.sample_quality import load_run_sets, sample_rows
+    from acganirl.sample_quality.record import Record, read_record, write_record
+    from acganirl.sample_quality.report import project
+
+    run_dir = fake_run(tmp_path)
+    run = load_run_sets(run_dir)
+    reference, virtual = sample_rows([run], permutations=20, max_pairs=200)
+    parameters = {"permutations": 20, "max_pairs": 200, "seed": 0}
+    projection = project(run, max_points=300)
+    write_record(run_dir, Record(parameters, reference, virtual, projection))
+    moved = tmp_path / "moved"
+    run_dir.rename(moved)
+    record = read_record(moved, parameters)
+    assert record.virtual == dataclasses.replace(virtual, run_dir=str(moved))
+    assert record.reference == dataclasses.replace(reference, run_dir=str(moved))
+    assert record.projection.label == projection.label and record.projection.explained == projection.explained
+    for name, points in projection.points.items():
+        assert points.shape == (300, 2) and np.abs(record.projection.points[name] - points).max() <= 5e-4
+    assert read_record(moved, {**parameters, "permutations": 200}) is None
+    assert read_record(tmp_path, parameters) is None  # no record
+    (moved / "sample_quality.json").write_text('{"parameters": ')
+    with pytest.raises(UserError, match="sample_quality.json is not a sample-quality record"):
+        read_record(moved, parameters)

@@ -18,6 +18,7 @@ A pipeline run's folder (:mod:`acganirl.pipeline`) adds::
     policy.msgpack      pi_k's final actor, for ``acganirl evaluate``
     virtual_demos.npz   D_vir: arrays obs and actions
     virtual.json        D_vir's interactions and wall time (ac-gan-irl: its episodes' returns and lengths)
+    sample_quality.json what the bench report measured of D_vir (:mod:`acganirl.sample_quality.record`)
     irl_start.json      the run's counter when the IRL phase started
     extensions.json     every raise of the run's budget
     generator_from.json the run whose generator phase and D_vir this run started from (bench)
@@ -53,6 +54,7 @@ REWARD = "reward.msgpack"
 POLICY = "policy.msgpack"
 VIRTUAL_DEMOS = "virtual_demos.npz"
 VIRTUAL_META = "virtual.json"
+SAMPLE_QUALITY = "sample_quality.json"
 IRL_START = "irl_start.json"
 EXTENSIONS = "extensions.json"
 GENERATOR_FROM = "generator_from.json"

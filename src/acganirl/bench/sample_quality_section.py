@@ -5,7 +5,10 @@ reference row (the runs' training demonstrations against their held-out demonstr
 and one row per run: D_vir's statistics for a finished run whose sets load, its status
 for a failed or unfinished one, and its one-line error for a finished one whose sets do
 not load. Statistics and files are those of :mod:`acganirl.sample_quality`, at a smaller
-cost (:data:`PERMUTATIONS`, :data:`MAX_PAIRS`)::
+cost (:data:`PERMUTATIONS`, :data:`MAX_PAIRS`). Each run measured leaves its rows and its
+panel of the figure in its own folder (:mod:`acganirl.sample_quality.record`), and a later
+build reads them back for a run whose D_vir is gone, as in a committed store (status
+``finished, recorded``)::
 
     OUT/
       sample_quality.csv                       every row of every table, with the run's ids, status and error
@@ -25,6 +28,7 @@ from pathlib import Path
 from acganirl.algorithms import VIRTUAL_ALGOS
 from acganirl.bench.records import Outcome, write_csv
 from acganirl.bench.suites import Suite
+from acganirl.run_files import VIRTUAL_DEMOS
 from acganirl.shipped_data import DEFAULT_DATA_DIR
 from acganirl.tables import markdown_table
 
@@ -35,6 +39,8 @@ MAX_PAIRS = 1_000
 SEED = 0
 """Seed of the draws, the permutations and the classifier."""
 FOLDER = "sample-quality"
+RECORDED = "finished, recorded"
+"""The status of a run whose D_vir is gone and whose row is the one it kept when it was measured."""
 TITLE = "Virtual sample quality (D_vir against held-out demonstrations)"
 HEADER = ["run", "set", "status", "pairs", "MMD²", "MMD p", "classifier accuracy", "nearest-expert distance",
           "true return", "held-out expert return"]
@@ -62,17 +68,21 @@ def sample_quality_section(suite: Suite, outcomes: list[Outcome], out: Path, dat
     groups = [g for g in groups if g[2]]
     if not groups:
         return Section("", 0.0, 0)
-    loaded, errors = load_finished((o for _, _, group in groups for o in group if o.status == "finished"), data_dir)
-    measured = measure(list(loaded.values()), permutations, max_pairs, seed, errors)
+    finished = [o for _, _, group in groups for o in group if o.status == "finished"]
+    loaded, errors = load_finished(finished, data_dir)
+    parameters = {"permutations": permutations, "max_pairs": max_pairs, "seed": seed}
+    records = keep_records(loaded, measure(list(loaded.values()), permutations, max_pairs, seed, errors), parameters,
+                           seed)
+    recalled = recall_records(finished, records, parameters, errors)
     parts = [f"## {TITLE}", "", reading(permutations, max_pairs)]
     tidy = []
     for env_id, setting, group in groups:
         folder = Path(FOLDER) / (_slug(env_id) + (f"-{_slug(setting)}" if len(suite.settings) > 1 else ""))
-        text, rows = group_section(env_id, setting, group, loaded, measured, errors, out, folder, seed)
+        text, rows = group_section(env_id, setting, group, {**records, **recalled}, set(recalled), errors, out, folder)
         parts += ["", text]
         tidy += rows
     write_csv(out / "sample_quality.csv", tidy, ID_FIELDS)
-    return Section("\n".join(parts), time.perf_counter() - started, len(measured), tidy)
+    return Section("\n".join(parts), time.perf_counter() - started, len(records), tidy)
 
 
 def reading(permutations: int, max_pairs: int) -> str:
@@ -83,7 +93,9 @@ def reading(permutations: int, max_pairs: int) -> str:
             "reference to read D_vir's rows against, since pairs of one episode are not independent draws. "
             f"{permutations} permutations (smallest p {1 / (1 + permutations):.3f}), at most {max_pairs:,} pairs "
             "per set; the figures show the training, held-out and virtual pairs on the first two principal axes "
-            "of the expert pairs; `acganirl samples RUN_DIR ...` measures the same with more permutations and pairs.")
+            "of the expert pairs; `acganirl samples RUN_DIR ...` measures the same with more permutations and pairs. "
+            f"A run whose D_vir is not in the store (a committed store keeps none) shows the row it kept in "
+            f"`RUN/sample_quality.json` when it was measured, with the status `{RECORDED}`.")
 
 
 def load_finished(outcomes, data_dir: Path = DEFAULT_DATA_DIR) -> tuple[dict, dict[Path, str]]:
@@ -126,24 +138,63 @@ def measure(runs: list, permutations: int, max_pairs: int, seed: int, errors: di
     return measured
 
 
-def group_section(env_id: str, setting: str, group: list[Outcome], loaded: dict, measured: dict,
-                  errors: dict[Path, str], out: Path, folder: Path, seed: int) -> tuple[str, list[dict]]:
-    from acganirl.sample_quality import write_report
+def keep_records(loaded: dict, measured: dict, parameters: dict, seed: int) -> dict:
+    """Run directory -> :class:`~acganirl.sample_quality.record.Record` of each run measured now, also written
+    to the run's folder (a folder that cannot be written only loses the record, not the row)."""
+    from acganirl.sample_quality.record import Record, write_record
+    from acganirl.sample_quality.report import project
+
+    records = {}
+    for path, (reference, virtual) in measured.items():
+        records[path] = Record(parameters, reference, virtual, project(loaded[path], seed=seed))
+        try:
+            write_record(path, records[path])
+        except OSError:
+            pass
+    return records
+
+
+def recall_records(finished: list[Outcome], records: dict, parameters: dict, errors: dict[Path, str]) -> dict:
+    """Run directory -> the record kept in its folder, for each finished run not measured now because its
+    D_vir is gone; a record that cannot be read leaves its one-line error."""
+    from acganirl.errors import UserError
+    from acganirl.sample_quality.record import read_record
+
+    recalled = {}
+    for o in finished:
+        if o.path in records or o.path in recalled or (o.path / VIRTUAL_DEMOS).is_file():
+            continue
+        try:
+            record = read_record(o.path, parameters)
+        except UserError as exc:
+            errors[o.path] = f"{errors.get(o.path, '')}; {_one_line(str(exc))}".lstrip("; ")
+            continue
+        if record is not None:
+            recalled[o.path] = record
+            errors.pop(o.path, None)
+    return recalled
+
+
+def group_section(env_id: str, setting: str, group: list[Outcome], records: dict, recalled: set[Path],
+                  errors: dict[Path, str], out: Path, folder: Path) -> tuple[str, list[dict]]:
+    """The subsection of one env and setting; runs whose reference rows agree (one demonstration split) share
+    one reference line."""
+    from acganirl.sample_quality.report import plot_projections, write_tables
 
     table, tidy, references = [], [], {}
     for o in group:
-        if o.path in measured:
-            run = loaded[o.path]
-            split = (run.split["demos"], tuple(run.split["train"]), tuple(run.split["heldout"]))
-            references.setdefault(split, (measured[o.path][0], []))[1].append(o)
+        if o.path in records:
+            reference = records[o.path].reference
+            same = dataclasses.astuple(dataclasses.replace(reference, run_dir="", run=""))
+            references.setdefault(same, (reference, []))[1].append(o)
     for reference, runs in references.values():
         label = "reference" + (f" ({', '.join(_run_label(o) for o in runs)})" if len(references) > 1 else "")
         table.append([label, "training demos", "-", *cells(reference)])
         tidy.append({**dataclasses.asdict(reference), **_ids(env_id, setting, runs[0], "", ""), "algo": "",
                      "seed": "", "key": "", "set": "training demos", "run": label})
     for o in group:
-        if o.path in measured:
-            status, error, row = "finished", "", measured[o.path][1]
+        if o.path in records:
+            status, error, row = RECORDED if o.path in recalled else "finished", "", records[o.path].virtual
         elif o.status != "finished":
             status, error, row = o.status, o.error or "", None
         else:
@@ -153,20 +204,30 @@ def group_section(env_id: str, setting: str, group: list[Outcome], loaded: dict,
         tidy.append({**(dataclasses.asdict(row) if row else {"run_dir": str(o.path)}),
                      **_ids(env_id, setting, o, status, error)})
     parts = [f"### {env_id}, setting `{setting}`", "", markdown_table(table, HEADER)]
-    runs = [loaded[p] for p in dict.fromkeys(o.path for o in group) if p in measured]
+    kept = [records[p] for p in dict.fromkeys(o.path for o in group) if p in records]
     target = out / folder
-    if runs:
-        rows = [r for run in runs for r in measured[run.run_dir]]
-        try:
-            paths = write_report(runs, rows, target, seed=seed)
-            parts += ["", f"![{TITLE}, {env_id}, {setting}]({folder.as_posix()}/{paths['figure'].name})", "",
-                      f"Files: `{folder.as_posix()}/` ({', '.join(p.name for p in paths.values())}).", ]
-        except Exception as exc:  # noqa: BLE001
-            parts += ["", f"The files could not be written: {_one_line(f'{type(exc).__name__}: {exc}')}"]
-    else:
+    if not kept:
         for name in ("sample_quality.md", "sample_quality.csv", "sample_quality.png"):  # none of an earlier report
             (target / name).unlink(missing_ok=True)
-        parts += ["", "No run of this setting has virtual samples to measure yet."]
+        return "\n".join(parts + ["", "No run of this setting has virtual samples to measure yet."]), tidy
+    try:
+        paths = write_tables([row for r in kept for row in (r.reference, r.virtual)], target)
+        drawn = [r.projection for r in kept if r.projection is not None]
+        figure = target / "sample_quality.png"
+        if drawn:
+            plot_projections(drawn, figure)
+        if figure.is_file():
+            paths["figure"] = figure
+            parts += ["", f"![{TITLE}, {env_id}, {setting}]({folder.as_posix()}/{figure.name})"]
+            undrawn = [r.virtual.run for r in kept if r.projection is None]
+            if not drawn:
+                parts += ["", "The figure was drawn by an earlier build, while these runs' D_vir was in the store: "
+                          "their records keep no pairs."]
+            elif undrawn:
+                parts += ["", f"Not in the figure (their records keep no pairs): {', '.join(undrawn)}."]
+        parts += ["", f"Files: `{folder.as_posix()}/` ({', '.join(p.name for p in paths.values())})."]
+    except Exception as exc:  # noqa: BLE001
+        parts += ["", f"The files could not be written: {_one_line(f'{type(exc).__name__}: {exc}')}"]
     return "\n".join(parts), tidy
 
 

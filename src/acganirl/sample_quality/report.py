@@ -114,40 +114,61 @@ def write_csv(rows: list[SampleRow], path: Path) -> Path:
     return path
 
 
-def plot_projections(runs: list[RunSets], path: Path, max_points: int = 1_500, seed: int = 0) -> Path:
-    """One panel per run: training, held-out and virtual pairs on the first two principal axes of the expert pairs.
+@dataclass(frozen=True)
+class Projection:
+    """One run's panel of the figure: its sets of pairs on the first two principal axes of its expert pairs."""
+
+    label: str
+    explained: tuple[float, float]
+    """The share of the expert pairs' variance on each axis."""
+    points: dict[str, np.ndarray]
+    """Set name ("training demos", "held-out demos", "D_vir") -> an (n, 2) array."""
+
+
+PROJECTED_SETS = ("training demos", "held-out demos", "D_vir")
+
+
+def project(run: RunSets, max_points: int = 1_500, seed: int = 0) -> Projection:
+    """At most ``max_points`` pairs of each set on the first two principal axes of the expert pairs.
 
     The axes are fitted on the standardised training and held-out pairs together (standardised by the
     held-out statistics, as in the table); D_vir is projected onto them.
     """
+    rng = np.random.default_rng(seed)
+    standardise = Standardiser.fit(run.heldout_features)
+    sets = dict(zip(PROJECTED_SETS, (standardise(run.training_features), standardise(run.heldout_features),
+                                     standardise(run.virtual))))
+    experts = np.concatenate([sets["training demos"], sets["held-out demos"]])
+    center = experts.mean(0)
+    _, singular, axes_t = np.linalg.svd(experts - center, full_matrices=False)
+    explained = singular ** 2 / np.sum(singular ** 2)
+    points = {name: (subsample(rows, max_points, rng) - center) @ axes_t[:2].T  # [s, a] has at least 2 dimensions
+              for name, rows in sets.items()}
+    return Projection(run.label, (float(explained[0]), float(explained[1])), points)
+
+
+def plot_projections(projections: list[Projection], path: Path) -> Path:
+    """One panel per run: its training, held-out and virtual pairs (:func:`project`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    columns = min(3, len(runs))
-    lines = -(-len(runs) // columns)
+    columns = min(3, len(projections))
+    lines = -(-len(projections) // columns)
     fig, axes = plt.subplots(lines, columns, figsize=(4.2 * columns, 3.8 * lines), dpi=120, squeeze=False)
-    rng = np.random.default_rng(seed)
-    for ax, run in zip(axes.flat, runs):
-        standardise = Standardiser.fit(run.heldout_features)
-        sets = {"training demos": standardise(run.training_features),
-                "held-out demos": standardise(run.heldout_features), "D_vir": standardise(run.virtual)}
-        experts = np.concatenate([sets["training demos"], sets["held-out demos"]])
-        center = experts.mean(0)
-        _, singular, axes_t = np.linalg.svd(experts - center, full_matrices=False)
-        explained = singular ** 2 / np.sum(singular ** 2)
-        for (name, rows), color in zip(sets.items(), ("tab:blue", "black", "tab:orange")):
-            shown = (subsample(rows, max_points, rng) - center) @ axes_t[:2].T  # [s, a] has at least 2 dimensions
+    for ax, projection in zip(axes.flat, projections):
+        for name, color in zip(PROJECTED_SETS, ("tab:blue", "black", "tab:orange")):
+            shown = projection.points[name]
             ax.scatter(shown[:, 0], shown[:, 1], s=4, alpha=0.35, color=color, linewidths=0, label=name)
-        ax.set_title(run.label, fontsize=9)
-        ax.set_xlabel(f"PC 1 of the expert pairs ({explained[0]:.0%} of their variance)", fontsize=8)
-        ax.set_ylabel(f"PC 2 ({explained[1]:.0%})", fontsize=8)
+        ax.set_title(projection.label, fontsize=9)
+        ax.set_xlabel(f"PC 1 of the expert pairs ({projection.explained[0]:.0%} of their variance)", fontsize=8)
+        ax.set_ylabel(f"PC 2 ({projection.explained[1]:.0%})", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
         for handle in ax.legend(fontsize=7, markerscale=3, loc="best").legend_handles:
             handle.set_alpha(1.0)
-    for ax in list(axes.flat)[len(runs):]:
+    for ax in list(axes.flat)[len(projections):]:
         ax.axis("off")
     fig.tight_layout()
     fig.savefig(path)
@@ -155,10 +176,16 @@ def plot_projections(runs: list[RunSets], path: Path, max_points: int = 1_500, s
     return path
 
 
-def write_report(runs: list[RunSets], rows: list[SampleRow], out_dir: Path, seed: int = 0) -> dict[str, Path]:
-    """``sample_quality.md``, ``.csv`` and ``.png`` in ``out_dir``."""
+def write_tables(rows: list[SampleRow], out_dir: Path) -> dict[str, Path]:
+    """``sample_quality.md`` and ``.csv`` in ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "sample_quality.md").write_text(markdown(rows) + "\n")
-    return {"markdown": out_dir / "sample_quality.md", "csv": write_csv(rows, out_dir / "sample_quality.csv"),
-            "figure": plot_projections(runs, out_dir / "sample_quality.png", seed=seed)}
+    return {"markdown": out_dir / "sample_quality.md", "csv": write_csv(rows, out_dir / "sample_quality.csv")}
+
+
+def write_report(runs: list[RunSets], rows: list[SampleRow], out_dir: Path, seed: int = 0) -> dict[str, Path]:
+    """``sample_quality.md``, ``.csv`` and ``.png`` in ``out_dir``."""
+    paths = write_tables(rows, out_dir)
+    paths["figure"] = plot_projections([project(run, seed=seed) for run in runs], Path(out_dir) / "sample_quality.png")
+    return paths
