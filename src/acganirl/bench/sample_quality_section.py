@@ -140,13 +140,18 @@ def measure(runs: list, permutations: int, max_pairs: int, seed: int, errors: di
 
 def keep_records(loaded: dict, measured: dict, parameters: dict, seed: int) -> dict:
     """Run directory -> :class:`~acganirl.sample_quality.record.Record` of each run measured now, also written
-    to the run's folder (a folder that cannot be written only loses the record, not the row)."""
+    to the run's folder. A run whose panel cannot be drawn keeps its rows, and a folder that cannot be written
+    only loses the record."""
     from acganirl.sample_quality.record import Record, write_record
     from acganirl.sample_quality.report import project
 
     records = {}
     for path, (reference, virtual) in measured.items():
-        records[path] = Record(parameters, reference, virtual, project(loaded[path], seed=seed))
+        try:
+            projection = project(loaded[path], seed=seed)
+        except Exception:  # noqa: BLE001 - the rows stand without the figure
+            projection = None
+        records[path] = Record(parameters, reference, virtual, projection)
         try:
             write_record(path, records[path])
         except OSError:
