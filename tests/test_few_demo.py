@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from acganirl.bench.runspec import expand
-from acganirl.bench.suites import FEW_DEMO, FEW_DEMO_ENVS, FEW_DEMO_SHARE, FEW_DEMO_SHARE_LN, SUITES, Setting, suite_from_dict, suite_to_dict
+from acganirl.bench.suites import (FEW_DEMO, FEW_DEMO_ENVS, FEW_DEMO_SHARE, FEW_DEMO_SHARE_LN, FEW_DEMO_SUBSAMPLED_LN, SUITES,
+                                   Setting, suite_from_dict, suite_to_dict)
 from acganirl.config import MaxEntConfig, TrainConfig
 from acganirl.demos import from_episodes
 from acganirl.errors import UserError
@@ -103,15 +104,19 @@ def test_the_few_demo_suite_expands_to_its_protocol():
     subsampled = [s for s in specs if s.setting == "4 episodes, 1 in 20"]
     shared = [s for s in specs if s.setting == FEW_DEMO_SHARE]
     normed = [s for s in specs if s.setting == FEW_DEMO_SHARE_LN]
+    normed_subsampled = [s for s in specs if s.setting == FEW_DEMO_SUBSAMPLED_LN]
     assert len(whole) == 4 * 4 * 3 and len(subsampled) == 2 * 4 * 3 and len(shared) == 4 * 3 and len(normed) == 3 * 4 * 3
-    assert {s.env_id for s in subsampled} == {"Hopper-v5", "Walker2d-v5"}
-    assert {s.algo for s in shared} == {"ac-gan-irl"} and {s.algo for s in normed} == {"ac-gan-irl", "irl", "gan-irl"}
+    assert len(normed_subsampled) == 3 * 2 * 3
+    assert {s.env_id for s in subsampled} == {s.env_id for s in normed_subsampled} == {"Hopper-v5", "Walker2d-v5"}
+    assert {s.algo for s in shared} == {"ac-gan-irl"}
+    assert {s.algo for s in normed} == {s.algo for s in normed_subsampled} == {"ac-gan-irl", "irl", "gan-irl"}
     for s in specs:
         c = s.config
         assert c.total_steps == 300_000 and c.expert_level == "set" and c.demo_set == f"{s.env_id}-strong"
-        assert (c.n_demos, c.demo_subsample) == ((4, 20) if s in subsampled else (1, 1))
-        assert (c.generator.demo_share, c.policy.demo_share) == ((0.5, 0.5) if s in shared + normed else (0.0, 0.0))
-        assert c.generator.agent.critic_layer_norm == c.policy.agent.critic_layer_norm == (s in normed)
+        assert (c.n_demos, c.demo_subsample) == ((4, 20) if s in subsampled + normed_subsampled else (1, 1))
+        with_share = s in shared + normed + normed_subsampled
+        assert (c.generator.demo_share, c.policy.demo_share) == ((0.5, 0.5) if with_share else (0.0, 0.0))
+        assert c.generator.agent.critic_layer_norm == c.policy.agent.critic_layer_norm == (s in normed + normed_subsampled)
     assert len({s.key for s in specs}) == len(specs)
     assert SUITES["few-demo"].normalised
 

@@ -195,24 +195,29 @@ FEW_DEMO_SHARE = "1 episode, demo share 0.5"
 FEW_DEMO_SHARE_LN = "1 episode, demo share 0.5, critic LayerNorm"
 """The share setting with LayerNorm in both learners' critics (``agent.critic_layer_norm``), as RLPD pairs them; its
 IRL and GAN-IRL rows take both in pi_k, so that the three rows differ only in their virtual pairs."""
+FEW_DEMO_SUBSAMPLED_LN = "4 episodes, 1 in 20, demo share 0.5, critic LayerNorm"
+"""DAC's subsampled protocol in the LayerNorm setting: the same three rows, each learner's share drawn from the
+200 kept transitions."""
 _SHARE = {"n_demos": 1, "generator.demo_share": 0.5, "policy.demo_share": 0.5}
+_LN = {"generator.agent.critic_layer_norm": True, "policy.agent.critic_layer_norm": True}
+_SUBSAMPLED = {"n_demos": 4, "demo_subsample": 20}
 FEW_DEMO = Suite(
     name="few-demo", preset="few-demo", algos=ALGOS, envs=FEW_DEMO_ENVS, seeds=(0, 1, 2),
     per_env={env_id: {"demo_set": f"{env_id}-strong"} for env_id in FEW_DEMO_ENVS},
     common={"total_steps": FEW_DEMO_BUDGET, "expert_level": "set"},
     settings=(Setting("1 episode", {"n_demos": 1}),
-              Setting("4 episodes, 1 in 20", {"n_demos": 4, "demo_subsample": 20}, envs=("Hopper-v5", "Walker2d-v5")),
+              Setting("4 episodes, 1 in 20", _SUBSAMPLED, envs=("Hopper-v5", "Walker2d-v5")),
               Setting(FEW_DEMO_SHARE, _SHARE, algos=("ac-gan-irl",)),
-              Setting(FEW_DEMO_SHARE_LN, {**_SHARE, "generator.agent.critic_layer_norm": True,
-                                          "policy.agent.critic_layer_norm": True},
-                      algos=("ac-gan-irl", "irl", "gan-irl"))),
+              Setting(FEW_DEMO_SHARE_LN, {**_SHARE, **_LN}, algos=("ac-gan-irl", "irl", "gan-irl")),
+              Setting(FEW_DEMO_SUBSAMPLED_LN, {**_SHARE, **_LN, **_SUBSAMPLED}, algos=("ac-gan-irl", "irl", "gan-irl"),
+                      envs=("Hopper-v5", "Walker2d-v5"))),
     metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
     retrain=Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",), envs=("Hopper-v5", "Walker2d-v5"),
                     settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
                 "20 transitions (DAC's protocol) on two; the recommended row from one episode with half of every "
                 "batch of its learners from that episode, with and without LayerNorm in their critics, and the IRL "
-                "and GAN-IRL rows with the share and LayerNorm in pi_k; 300,000 interactions per run; normalised "
+                "and GAN-IRL rows with the share and LayerNorm in pi_k, from one episode and from the subsampled four; 300,000 interactions per run; normalised "
                 "returns, their interquartile mean over tasks with stratified bootstrap intervals; the recommended "
                 "row's reward from one episode, and the LayerNorm setting's, retrained from scratch on Hopper-v5 "
                 "and Walker2d-v5 by the env's expert recipe with half of every batch from the episode.")
