@@ -570,3 +570,19 @@ def test_the_report_of_committed_runs_is_rebuilt_from_their_summaries(tmp_path, 
     mean, spread = sum(reached) / 3, math.sqrt(sum((x - sum(reached) / 3) ** 2 for x in reached) / 3)
     line = next(l for l in (tmp_path / "out" / "report.md").read_text().splitlines() if l.startswith("| ac-gan-irl "))
     assert f"{mean:.0f} +- {spread:.0f}" in line and "3/3" in line
+
+
+def test_table_5_has_no_row_for_a_setting_that_does_not_apply_to_the_env(tmp_path):
+    """A setting limited to some envs (the few-demo suite's subsampled ones) gets Table 5 rows on those envs only."""
+    from acganirl.bench.records import Outcome
+    from acganirl.bench.report import learning_rate_section
+
+    suite = dataclasses.replace(SUITES["few-demo"], algos=("ac-gan-irl",), seeds=(0,),
+                                settings=(Setting("1 episode", {"n_demos": 1}),
+                                          Setting("4 episodes", {"n_demos": 4}, envs=("Hopper-v5",))))
+    outcomes = [Outcome(spec, tmp_path / spec.key, "not run") for spec in expand(suite)]
+    assert len(outcomes) == 4 + 1
+    text = learning_rate_section(suite, outcomes, ["1 episode", "4 episodes"], tmp_path)
+    rows = [line for line in text.splitlines() if line.startswith("| ") and "-v5" in line]
+    assert len(rows) == 5 and "0/0" not in text
+    assert sum("4 episodes" in line for line in rows) == 1 and all("0/1" in line for line in rows)

@@ -251,6 +251,8 @@ def learning_rate_section(suite: Suite, outcomes: list[Outcome], settings: list[
         panels = {"return": {}, "actor loss": {}, "critic loss": {}}
         for setting in settings:
             runs = _select(outcomes, env_id, setting, AC_GAN_IRL.name)
+            if not runs:  # the setting does not apply to this env
+                continue
             done = [o for o in runs if o.summary is not None]
             converged, finals, actor, critic = [], [], [], []
             for o in done:
