@@ -60,12 +60,14 @@ def test_a_suites_retrain_stage_retrains_each_reward_once_extends_it_and_reports
     (line,) = [x for x in section.splitlines() if x.startswith("| InvertedPendulum-v5")]
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[:5] == ["InvertedPendulum-v5", "default", "irl", "0", "finished, 600"]
+    assert row["learner"] == "policy" and float(row["demo_share"]) == 0.0
     assert cells[7] == f"{float(row['final']):.2f}" and cells[10].startswith(f"{float(row['r_phi_retrain']):.2f} / ")
     assert "retrain-s1" in section and "and 1 retrain (local runner)" in text
 
     capsys.readouterr()
     run_suite(suite_from_dict(SUITE), out, store=store)  # a second invocation: nothing is run again
-    assert "retrain stage: 1 retrain of finished runs (1 finished); 0 selected runs not finished yet" in capsys.readouterr().out
+    assert ("retrain stage retrain-s1: 1 retrain of finished runs (1 finished); 0 selected runs not finished yet"
+            in capsys.readouterr().out)
     assert len(attempts(folder)) == 1
 
     longer = {**SUITE, "retrain": {"steps": 800, "seed": 1}}  # a larger budget extends the same retrain
@@ -119,21 +121,36 @@ def test_the_retrain_stage_reads_from_toml_and_round_trips_through_suite_json(tm
     path = tmp_path / "suite.toml"
     path.write_text('name = "x"\nalgos = ["irl", "ac-gan-irl"]\nenvs = ["Hopper-v5"]\nseeds = [0]\n[retrain]\nsteps = 300000\n')
     suite = load_suite_file(path)
-    assert suite.retrain == Retrain(steps=300_000, seed=1)
-    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite)))).retrain == suite.retrain
+    assert suite.retrains == (Retrain(steps=300_000, seed=1),)
+    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite)))).retrains == suite.retrains
     fields = {"steps": 10, "learner": "expert", "algos": ["ac-gan-irl"], "envs": ["Hopper-v5"], "settings": ["default"]}
     wider = {**SUITE, "algos": ["ac-gan-irl", "irl"], "envs": ["Hopper-v5", "Walker2d-v5"]}
-    only = suite_from_dict({**wider, "retrain": fields}).retrain
+    (only,) = suite_from_dict({**wider, "retrain": fields}).retrains
     assert only == Retrain(10, 1, "expert", ("ac-gan-irl",), ("Hopper-v5",), ("default",))
     assert only.applies_to("ac-gan-irl", "Hopper-v5", "default") and not only.applies_to("irl", "Hopper-v5", "default")
     assert not only.applies_to("ac-gan-irl", "Walker2d-v5", "default")
     assert not only.applies_to("ac-gan-irl", "Hopper-v5", "other")
     assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite_from_dict({**wider, "retrain": fields}))))
-                           ).retrain == only
+                           ).retrains == (only,)
     assert "retrain" not in suite_to_dict(suite_from_dict({**SUITE, "retrain": None}))
-    mixed = suite_from_dict({**wider, "retrain": {**fields, "demo_share": 0.5}}).retrain
+    (mixed,) = suite_from_dict({**wider, "retrain": {**fields, "demo_share": 0.5}}).retrains
     assert mixed.demo_share == 0.5 and suite_from_dict(json.loads(json.dumps(suite_to_dict(
-        suite_from_dict({**wider, "retrain": {**fields, "demo_share": 0.5}}))))).retrain == mixed
+        suite_from_dict({**wider, "retrain": {**fields, "demo_share": 0.5}}))))).retrains == (mixed,)
+
+
+def test_several_retrain_stages_read_from_toml_and_round_trip_and_two_of_one_folder_are_refused(tmp_path):
+    path = tmp_path / "suite.toml"
+    path.write_text('name = "x"\nalgos = ["irl"]\nenvs = ["Hopper-v5"]\nseeds = [0]\n'
+                    '[[retrain]]\nsteps = 100\nlearner = "expert"\n[[retrain]]\nsteps = 200\nlearner = "generator"\n'
+                    'demo_share = 0.5\n')
+    suite = load_suite_file(path)
+    assert suite.retrains == (Retrain(100, learner="expert"), Retrain(200, learner="generator", demo_share=0.5))
+    data = json.loads(json.dumps(suite_to_dict(suite)))
+    assert isinstance(data["retrain"], list) and suite_from_dict(data).retrains == suite.retrains
+    with pytest.raises(UserError, match="^[^\n]*two retrain stages write the same folder 'retrain-expert-s1'"):
+        suite_from_dict({**SUITE, "retrain": [{"steps": 100, "learner": "expert"}, {"steps": 200, "learner": "expert"}]})
+    with pytest.raises(UserError, match="retrain.steps must be a positive integer"):
+        suite_from_dict({**SUITE, "retrain": [{"steps": 100}, {"seed": 2}]})
 
 
 def test_a_retrain_folders_status_follows_its_files(tmp_path):
@@ -152,13 +169,14 @@ def test_a_retrain_folders_status_follows_its_files(tmp_path):
 
 
 def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episode_on_hopper_and_walker(tmp_path):
-    """Item 4 of the few-demo protocol as its suite defines it: with every run finished, the retrain stage picks
-    the AC-GAN-IRL runs of the one-episode and the LayerNorm settings on Hopper-v5 and Walker2d-v5, seeds 0-2, and
-    nothing else, each retrained by the env's expert recipe with half of every batch from the demonstrations."""
+    """Item 4 of the few-demo protocol as its suite defines it: with every run finished, the first retrain stage
+    picks the AC-GAN-IRL runs of the one-episode and the LayerNorm settings on Hopper-v5 and Walker2d-v5, seeds 0-2,
+    and nothing else, each retrained by the env's expert recipe with half of every batch from the demonstrations;
+    the second the LayerNorm setting's alone, by the run's generator settings with the same share."""
     from acganirl.bench.keys import Store
     from acganirl.bench.run_suite import plan
     from acganirl.bench.runspec import expand
-    from acganirl.bench.retrain_stage import retrain_jobs
+    from acganirl.bench.retrain_stage import retrain_jobs, stage_jobs
     from acganirl.bench.suites import FEW_DEMO, FEW_DEMO_SHARE_LN
 
     jobs = plan(expand(FEW_DEMO), Store(tmp_path / "store"))
@@ -166,18 +184,24 @@ def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episod
         job.path.mkdir(parents=True)
         (job.path / "summary.json").write_text("{}")
         (job.path / "metrics.csv").write_text("interactions\n")
-    picked = {(j.specs[0].algo, j.specs[0].env_id, j.specs[0].setting, j.specs[0].seed)
-              for j in retrain_jobs(jobs, FEW_DEMO.retrain)}
-    assert picked == {("ac-gan-irl", env, setting, seed) for env in ("Hopper-v5", "Walker2d-v5")
-                      for setting in ("1 episode", FEW_DEMO_SHARE_LN) for seed in (0, 1, 2)}
-    assert FEW_DEMO.retrain.steps == 300_000 and FEW_DEMO.retrain.seed == 1 and FEW_DEMO.retrain.learner == "expert"
-    assert {j.path.name for j in retrain_jobs(jobs, FEW_DEMO.retrain)} == {"retrain-expert-demos0.5-s1"}
-    (job,) = [j for j in retrain_jobs(jobs, FEW_DEMO.retrain)
+    expert, generator = FEW_DEMO.retrains
+    picked = lambda stage: {(j.specs[0].algo, j.specs[0].env_id, j.specs[0].setting, j.specs[0].seed)  # noqa: E731
+                            for j in retrain_jobs(jobs, stage)}
+    assert picked(expert) == {("ac-gan-irl", env, setting, seed) for env in ("Hopper-v5", "Walker2d-v5")
+                              for setting in ("1 episode", FEW_DEMO_SHARE_LN) for seed in (0, 1, 2)}
+    assert picked(generator) == {("ac-gan-irl", env, FEW_DEMO_SHARE_LN, seed) for env in ("Hopper-v5", "Walker2d-v5")
+                                 for seed in (0, 1, 2)}
+    assert expert.steps == generator.steps == 300_000 and expert.seed == generator.seed == 1
+    assert (expert.learner, generator.learner) == ("expert", "generator")
+    assert {j.path.name for j in retrain_jobs(jobs, expert)} == {"retrain-expert-demos0.5-s1"}
+    assert {j.path.name for j in retrain_jobs(jobs, generator)} == {"retrain-generator-demos0.5-s1"}
+    assert len(stage_jobs(jobs, FEW_DEMO.retrains)) == 12 + 6
+    (job,) = [j for j in retrain_jobs(jobs, expert)
               if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0 and j.specs[0].setting == "1 episode"]
     # acganirl retrain --learner expert --demo-share 0.5
     assert job.config == {"retrain": {"steps": 300_000, "seed": 1, "learner": "expert", "demo_share": 0.5}}
     assert job.label.startswith("retrain s1 (expert settings, 0.5 of each batch from the demonstrations) of ")
-    alone = dataclasses.replace(FEW_DEMO.retrain, demo_share=0.0)  # acganirl retrain --learner expert
+    alone = dataclasses.replace(expert, demo_share=0.0)  # acganirl retrain --learner expert
     (job,) = [j for j in retrain_jobs(jobs, alone)
               if j.specs[0].env_id == "Hopper-v5" and j.specs[0].seed == 0 and j.specs[0].setting == "1 episode"]
     assert job.path.name == "retrain-expert-s1" and job.config == {"retrain": {"steps": 300_000, "seed": 1, "learner": "expert"}}

@@ -14,7 +14,7 @@
                          (:mod:`acganirl.bench.sample_quality_section`)
       normalised.csv, normalised_aggregate.csv   a suite with ``normalised`` (few-demo): normalised scores
                          and their IQMs over tasks (:mod:`acganirl.bench.normalised_section`)
-      retrains.csv       a suite with ``retrain``: each run's reward retrained from scratch
+      retrains.csv       a suite with retrain stages: each run's reward retrained from scratch, per stage
                          (:mod:`acganirl.bench.retrain_section`)
       runs/              a link to each run's directory in the store
 
@@ -64,7 +64,7 @@ std of a loss over the update calls in the last {last:.0%} of the phase (at leas
 def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[str] = (),
                  retrains: list[RetrainJob] = ()) -> Path:
     """Write the results directory ``out`` (module docstring); the path of its ``report.md``. ``retrains``: the
-    suite's retrain jobs (:mod:`.retrain_stage`), for a suite with a retrain stage."""
+    suite's retrain jobs of every stage (:mod:`.retrain_stage`), for a suite with retrain stages."""
     out.mkdir(parents=True, exist_ok=True)
     link_runs(outcomes, out / "runs")
     (out / "suite.json").write_text(json.dumps(suite_to_dict(suite), indent=2) + "\n")

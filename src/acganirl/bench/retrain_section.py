@@ -1,6 +1,6 @@
 """The retrain stage's section of a suite's report: how far a fresh policy gets on each run's frozen r_phi.
 
-One line per retrain job (:mod:`acganirl.bench.retrain_stage`): its status, its final and best true-reward
+One table per retrain stage, one line per retrain job (:mod:`acganirl.bench.retrain_stage`): its status, its final and best true-reward
 returns (final: the mean of its last :data:`~acganirl.bench.normalised_section.LAST_EVALUATIONS` evaluations,
 as the normalised section's), both normalised where the task's R_random is known, beside the final of the run's
 own pi_k on the same reward; and the retrain's reward check (``reward_check.json``): r_phi per step on its latest
@@ -22,7 +22,7 @@ from acganirl.algorithms import IRL_PHASE
 from acganirl.bench.normalised_section import LAST_EVALUATIONS, random_returns
 from acganirl.bench.records import Outcome, read_csv, write_csv
 from acganirl.bench.retrain_stage import RetrainJob
-from acganirl.bench.suites import Suite
+from acganirl.bench.suites import Retrain, Suite
 from acganirl.normalise import normalised_return
 from acganirl.retrain_record import OVERRATED_MARGIN, overrates
 from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK, retrain_folder_name
@@ -30,7 +30,7 @@ from acganirl.tables import markdown_table
 
 WHOSE = {"policy": "the run's pi_k settings", "generator": "the run's AC generator settings",
          "expert": "the env's expert recipe (what learns it from scratch on the true reward)"}
-FIELDS = ["env", "setting", "algo", "seed", "retrain_seed", "status", "error", "budget", "interactions", "final_return",
+FIELDS = ["env", "setting", "algo", "seed", "retrain_seed", "learner", "demo_share", "status", "error", "budget", "interactions", "final_return",
           "best_return", "final", "best", "run_final", "r_phi_retrain", "r_phi_demonstrations", "true_reward_retrain",
           "true_reward_demonstrations", "overrated", "wall_time_s", "retrain_dir"]
 
@@ -44,7 +44,7 @@ def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[di
         spec, run = job.specs[0], runs.get(job.path.parent)
         status = job.status
         row = {"env": spec.env_id, "setting": spec.setting, "algo": spec.algo, "seed": spec.seed,
-               "retrain_seed": job.seed, "status": status, "budget": job.steps, "retrain_dir": str(job.path)}
+               "retrain_seed": job.seed, "learner": job.learner, "demo_share": job.demo_share, "status": status, "budget": job.steps, "retrain_dir": str(job.path)}
         if status == "failed":
             row["error"] = _read_json(job.path / BENCH_ERROR).get("error", "(error.json unreadable)")
         returns = [(float(r["interactions"]), float(r["eval_return_mean"])) for r in read_csv(job.path / METRICS)]
@@ -69,12 +69,26 @@ def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[di
 
 
 def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Outcome], out: Path) -> str:
-    """The section's Markdown; writes ``OUT/retrains.csv``. Empty for a suite without a retrain stage."""
-    if suite.retrain is None:
+    """The section's Markdown, one table per stage of ``suite.retrains``; writes ``OUT/retrains.csv``. Empty for a
+    suite without a retrain stage."""
+    if not suite.retrains:
         return ""
     rows = retrain_rows(retrains, outcomes)
     write_csv(out / "retrains.csv", rows, FIELDS)
-    r = suite.retrain
+    lines = ["## The learned reward, retrained from scratch", "",
+             "Each selected finished run's r_phi, frozen, trained on by a fresh policy (`acganirl retrain`), once per "
+             "stage below, each stage in its own folder of the run; one made before with a larger budget counts at "
+             f"its own. Final: the mean of its last {LAST_EVALUATIONS} true-reward evaluations; normalised, "
+             "(R - R_random) / (R_expert - R_random), where the task's R_random is known; the run's pi_k: its own "
+             "final on the same scale. r_phi per step: on the retrain's latest transitions / on the demonstrations; "
+             "overrated: r_phi pays what the retrain found more than the demonstrations for less true reward (by more "
+             f"than {OVERRATED_MARGIN:.0%} of theirs). `retrains.csv` has every cell."]
+    for stage in suite.retrains:
+        lines += ["", *_stage_lines(stage, [row for job, row in zip(retrains, rows) if job.stage == stage])]
+    return "\n".join(lines)
+
+
+def _stage_lines(r: Retrain, rows: list[dict]) -> list[str]:
     which = ""
     if r.algos or r.envs or r.settings:
         which = " (" + "; ".join(x for x in (r.algos and f"algorithms {', '.join(r.algos)}",
@@ -82,28 +96,21 @@ def retrain_section(suite: Suite, retrains: list[RetrainJob], outcomes: list[Out
                                             r.settings and f"settings {', '.join(r.settings)}") if x) + ")"
     share_flag = f" --demo-share {r.demo_share:g}" if r.demo_share else ""
     share_words = f", {r.demo_share:g} of every policy batch from the run's training demonstrations" if r.demo_share else ""
-    lines = ["## The learned reward, retrained from scratch", "",
-             f"Each finished run's{which} r_phi, frozen, trained on by a fresh policy with {WHOSE[r.learner]} and seed "
-             f"{r.seed}, for {r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}"
-             f"{'' if r.learner == 'policy' else f' --learner {r.learner}'}{share_flag}`{share_words}"
-             f"; its folder is the run's `{retrain_folder_name(r.seed, r.learner, r.demo_share)}`; one made before with a "
-             f"larger budget counts at its own). "
-             f"Final: the mean of its last {LAST_EVALUATIONS} true-reward evaluations; normalised, "
-             f"(R - R_random) / (R_expert - R_random), where the task's R_random is "
-             f"known; the run's pi_k: its own final on the same scale. r_phi per step: on the retrain's latest "
-             f"transitions / on the demonstrations; overrated: r_phi pays what the retrain found more than the "
-             f"demonstrations for less true reward (by more than {OVERRATED_MARGIN:.0%} of theirs). `retrains.csv` "
-             f"has every cell."]
+    folder = retrain_folder_name(r.seed, r.learner, r.demo_share)
+    lines = [f"### `{folder}`: {WHOSE[r.learner]}{share_words}", "",
+             f"Each finished run's{which} reward, by a fresh policy with {WHOSE[r.learner]} and seed {r.seed}, for "
+             f"{r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}"
+             f"{'' if r.learner == 'policy' else f' --learner {r.learner}'}{share_flag}`{share_words}; its folder is "
+             f"the run's `{folder}`)."]
     if not rows:
-        lines += ["", "No run of an algorithm that learns a reward has finished yet."]
-        return "\n".join(lines)
+        return lines + ["", "No run of an algorithm that learns a reward has finished yet."]
     table = [[x["env"], x["setting"], x["algo"], x["seed"], _status(x), _cell(x.get("final_return"), ".1f"),
               _cell(x.get("best_return"), ".1f"), _cell(x.get("final"), ".2f"), _cell(x.get("best"), ".2f"),
               _cell(x.get("run_final"), ".2f"), _rphi_cell(x), _cell(x.get("overrated"))] for x in rows]
-    lines += ["", markdown_table(table, ["env", "setting", "algo", "seed", "status", "final return", "best return",
-                                         "final (normalised)", "best (normalised)", "the run's pi_k, final",
-                                         "r_phi per step: retrain / demonstrations", "overrated"])]
-    return "\n".join(lines)
+    return lines + ["", markdown_table(table, ["env", "setting", "algo", "seed", "status", "final return",
+                                               "best return", "final (normalised)", "best (normalised)",
+                                               "the run's pi_k, final", "r_phi per step: retrain / demonstrations",
+                                               "overrated"])]
 
 
 def _check_cells(path: Path) -> dict:

@@ -1,11 +1,10 @@
 """A suite's retrain stage: each finished IRL run's learned reward, retrained from scratch.
 
-A suite with a ``retrain`` field (:class:`~acganirl.bench.suites.Retrain`) asks, after its runs, what
-``acganirl retrain`` asks of one run: does a fresh policy, with the run's pi_k settings (or the stage's
-``learner``'s) and its own seed, learn the task on the frozen r_phi alone? Each selected finished run of an
-algorithm with a MaxEnt IRL phase gets a retrain job whose folder is the one ``acganirl retrain`` writes
-(``retrain-sSEED``, or ``retrain-LEARNER-sSEED``). Jobs
-go through the suite's runner like runs: one attempt per fresh process, ``bench.json`` and
+A suite with retrain stages (``Suite.retrains``, each a :class:`~acganirl.bench.suites.Retrain`) asks, after its
+runs, what ``acganirl retrain`` asks of one run: does a fresh policy, with the run's pi_k settings (or the stage's
+``learner``'s) and its own seed, learn the task on the frozen r_phi alone? For each stage, each selected finished
+run of an algorithm with a MaxEnt IRL phase gets a retrain job whose folder is the one ``acganirl retrain`` writes
+(``retrain-sSEED``, or ``retrain-LEARNER-sSEED``). Jobs go through the suite's runner like runs: one attempt per fresh process, ``bench.json`` and
 ``error.json`` in the retrain's folder, a stopped retrain resumed from its checkpoint and a finished
 one of a smaller budget extended. A retrain reads its run's folder, so on Ray it needs a node that
 sees the store.
@@ -50,12 +49,26 @@ def retrain_status(path: Path, steps: int) -> RunStatus:
 
 @dataclass
 class RetrainJob(Job):
-    """The retrain of one finished run (``path`` is its retrain folder; ``specs`` are the run's)."""
+    """The retrain of one finished run by the suite's ``stage`` (``path`` is its retrain folder; ``specs`` are the
+    run's)."""
 
-    steps: int = 0
-    seed: int = 1
-    learner: str = "policy"
-    demo_share: float = 0.0
+    stage: Retrain = Retrain(0)
+
+    @property
+    def steps(self) -> int:
+        return self.stage.steps
+
+    @property
+    def seed(self) -> int:
+        return self.stage.seed
+
+    @property
+    def learner(self) -> str:
+        return self.stage.learner
+
+    @property
+    def demo_share(self) -> float:
+        return self.stage.demo_share
 
     @property
     def config(self) -> dict:
@@ -84,9 +97,14 @@ def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
             continue
         path = retrain_folder(job.path, retrain.seed, retrain.learner, retrain.demo_share)
         out.append(RetrainJob(f"{job.key}-{path.name}", path, specs,
-                              attempts=read_record(path).get("attempts", []), steps=retrain.steps, seed=retrain.seed,
-                              learner=retrain.learner, demo_share=retrain.demo_share))
+                              attempts=read_record(path).get("attempts", []), stage=retrain))
     return out
+
+
+def stage_jobs(jobs: list[Job], stages: tuple[Retrain, ...]) -> list[RetrainJob]:
+    """:func:`retrain_jobs` of every stage, stage by stage (their folders differ: :class:`~acganirl.bench.suites.Suite`
+    refuses two stages of one folder name)."""
+    return [r for stage in stages for r in retrain_jobs(jobs, stage)]
 
 
 def selected_specs(job: Job, retrain: Retrain) -> list:

@@ -21,13 +21,13 @@ from acganirl.bench.jobs import Job, claim, read_record
 from acganirl.bench.keys import Store, key_of_run_dir
 from acganirl.bench.records import load_outcomes
 from acganirl.bench.report import write_report
-from acganirl.bench.retrain_stage import retrain_jobs, selected_specs
+from acganirl.bench.retrain_stage import selected_specs, stage_jobs
 from acganirl.bench.runner import RUNNERS, execute
 from acganirl.bench.runspec import RunSpec, expand
 from acganirl.bench.status import STATUSES
 from acganirl.bench.suites import Suite
 from acganirl.errors import UserError
-from acganirl.run_files import CONFIG
+from acganirl.run_files import CONFIG, retrain_folder_name
 from acganirl.tables import markdown_table
 
 DEFAULT_STORE = Path("runs")
@@ -107,11 +107,13 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
     log(f"suite {suite.name}: {len(specs)} runs of {len(jobs)} distinct configs in store {store}: "
         f"{counts['finished']} finished (reused), {counts['resumable']} to resume, "
         f"{counts['failed']} failed before (tried again), {counts['new']} new")
-    retrains = retrain_jobs(jobs, suite.retrain) if suite.retrain else []
-    if suite.retrain:
-        waiting = sum(j.status != "finished" and bool(selected_specs(j, suite.retrain)) for j in jobs)
-        log(f"retrain stage: {_count(len(retrains), 'retrain')} of finished runs ("
-            f"{sum(r.status == 'finished' for r in retrains)} finished); {waiting} selected runs not finished yet")
+    retrains = stage_jobs(jobs, suite.retrains)
+    for stage in suite.retrains:
+        mine = [r for r in retrains if r.stage == stage]
+        waiting = sum(j.status != "finished" and bool(selected_specs(j, stage)) for j in jobs)
+        log(f"retrain stage {retrain_folder_name(stage.seed, stage.learner, stage.demo_share)}: "
+            f"{_count(len(mine), 'retrain')} of finished runs ({sum(r.status == 'finished' for r in mine)} finished); "
+            f"{waiting} selected runs not finished yet")
     if dry_run:
         rows = [[j.label, j.status, len(j.specs), j.key[:8], j.path, getattr(phase_source(j, phases), "name", "-")]
                 for j in [*jobs, *retrains]]
@@ -126,8 +128,8 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
         reuse_generator_phases(second, generator_phases(Store(store).by_key.values()), log)
         execute(second, runner, workers, retries, address, log)
     retrain_todo = []
-    if suite.retrain:  # after every run: the runs finished by now have their retrains
-        retrains = retrain_jobs(jobs, suite.retrain)
+    if suite.retrains:  # after every run: the runs finished by now have their retrains
+        retrains = stage_jobs(jobs, suite.retrains)
         retrain_todo = [] if report_only else [r for r in retrains if r.status != "finished"]
         execute(retrain_todo, runner, workers, retries, address, log)
     notes = []

@@ -26,6 +26,7 @@ Built-in suites (:data:`SUITES`): ``paper``, ``lr``, ``smoke`` and ``few-demo``.
     envs = ["Pendulum-v1"]          # optional: and on these envs only
     overrides = { "generator.agent.actor_lr" = 1e-3, "generator.agent.critic_lr" = 1e-3 }
     [retrain]                       # optional: each finished run's learned reward, retrained from scratch
+                                    # ([[retrain]] once per stage for several, each with its own seed, learner, share)
     steps = 20000
     seed = 1
     algos = ["irl"]                 # optional: only these algorithms' rewards (default: every IRL algorithm's)
@@ -53,7 +54,7 @@ from pathlib import Path
 from acganirl.algorithms import ALGOS, GENERATOR_ALGOS, IRL_ALGOS
 from acganirl.errors import UserError
 from acganirl.presets import PRESETS
-from acganirl.run_files import RETRAIN_LEARNERS
+from acganirl.run_files import RETRAIN_LEARNERS, retrain_folder_name
 
 
 @dataclass(frozen=True)
@@ -115,8 +116,9 @@ class Suite:
     description: str = ""
     normalised: bool = False
     """Also report normalised returns, aggregated over envs (:mod:`acganirl.bench.normalised_section`)."""
-    retrain: Retrain | None = None
-    """Retrain each finished IRL run's learned reward from scratch, and report how far that gets."""
+    retrains: tuple[Retrain, ...] = ()
+    """Stages that retrain each finished IRL run's learned reward from scratch, each with its own learner, seed and
+    share (each in its own folder of the run), and report how far that gets."""
 
 
 # --- the paper's experiments ------------------------------------------------------------------
@@ -212,15 +214,19 @@ FEW_DEMO = Suite(
               Setting(FEW_DEMO_SUBSAMPLED_LN, {**_SHARE, **_LN, **_SUBSAMPLED}, algos=("ac-gan-irl", "irl", "gan-irl"),
                       envs=("Hopper-v5", "Walker2d-v5"))),
     metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
-    retrain=Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",), envs=("Hopper-v5", "Walker2d-v5"),
-                    settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
+    retrains=(Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",), envs=("Hopper-v5", "Walker2d-v5"),
+                      settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
+              Retrain(FEW_DEMO_BUDGET, seed=1, learner="generator", algos=("ac-gan-irl",),
+                      envs=("Hopper-v5", "Walker2d-v5"), settings=(FEW_DEMO_SHARE_LN,), demo_share=0.5)),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
                 "20 transitions (DAC's protocol) on two; the recommended row from one episode with half of every "
                 "batch of its learners from that episode, with and without LayerNorm in their critics, and the IRL "
-                "and GAN-IRL rows with the share and LayerNorm in pi_k, from one episode and from the subsampled four; 300,000 interactions per run; normalised "
-                "returns, their interquartile mean over tasks with stratified bootstrap intervals; the recommended "
-                "row's reward from one episode, and the LayerNorm setting's, retrained from scratch on Hopper-v5 "
-                "and Walker2d-v5 by the env's expert recipe with half of every batch from the episode.")
+                "and GAN-IRL rows with the share and LayerNorm in pi_k, from one episode and from the subsampled "
+                "four; 300,000 interactions per run; normalised returns, their interquartile mean over tasks with "
+                "stratified bootstrap intervals; the recommended row's reward from one episode, and the LayerNorm "
+                "setting's, retrained from scratch on Hopper-v5 and Walker2d-v5 by the env's expert recipe with half "
+                "of every batch from the episode, and the LayerNorm setting's by the run's own generator settings "
+                "with the same share.")
 
 SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE, FEW_DEMO)}
 
@@ -288,7 +294,7 @@ def suite_from_dict(data: dict, where: str = "suite") -> Suite:
                  common=_table(data.get("common", {}), "common", where), settings=settings,
                  metric2_at=tuple(float(x) for x in metric2_at), description=str(data.get("description", "")),
                  normalised=_flag(data.get("normalised", False), "normalised", where),
-                 retrain=_retrain(data.get("retrain"), algos, envs, settings, where))
+                 retrains=_retrains(data.get("retrain"), algos, envs, settings, where))
 
 
 def suite_to_dict(suite: Suite) -> dict:
@@ -299,7 +305,15 @@ def suite_to_dict(suite: Suite) -> dict:
             "settings": [{"name": s.name, "overrides": s.overrides, **({"algos": list(s.algos)} if s.algos else {}),
                           **({"envs": list(s.envs)} if s.envs else {})}
                          for s in suite.settings],
-            **({"retrain": _retrain_to_dict(suite.retrain)} if suite.retrain else {})}
+            **_retrains_to_dict(suite.retrains)}
+
+
+def _retrains_to_dict(retrains: tuple[Retrain, ...]) -> dict:
+    """``retrain``: one stage as a table (as a suite file writes it), several as a list of tables."""
+    if not retrains:
+        return {}
+    stages = [_retrain_to_dict(r) for r in retrains]
+    return {"retrain": stages[0] if len(stages) == 1 else stages}
 
 
 def _retrain_to_dict(retrain: Retrain) -> dict:
@@ -334,10 +348,22 @@ def _setting(value, index: int, where: str) -> Setting:
                    None if envs is None else _names(envs, f"settings[{index}].envs", where))
 
 
-def _retrain(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], settings: tuple[Setting, ...],
-             where: str) -> Retrain | None:
+def _retrains(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], settings: tuple[Setting, ...],
+              where: str) -> tuple[Retrain, ...]:
+    """``retrain``: absent, one table, or a list of tables (TOML ``[[retrain]]``), one per stage; two stages may not
+    share a folder name (seed, learner and share)."""
     if value is None:
-        return None
+        return ()
+    stages = tuple(_retrain(v, suite_algos, suite_envs, settings, where) for v in (value if isinstance(value, list) else [value]))
+    folders = [retrain_folder_name(r.seed, r.learner, r.demo_share) for r in stages]
+    if len(set(folders)) != len(folders):
+        raise UserError(f"{where}: two retrain stages write the same folder {max(folders, key=folders.count)!r}: "
+                        "give them another seed, learner or demo_share")
+    return stages
+
+
+def _retrain(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], settings: tuple[Setting, ...],
+             where: str) -> Retrain:
     if not isinstance(value, dict):
         raise UserError(f"{where}: retrain must be a table with steps and an optional seed, learner, demo_share, "
                         "algos, envs and settings")
