@@ -1,9 +1,10 @@
 """The retrain stage's section of a suite's report: how far a fresh policy gets on each run's frozen r_phi.
 
-One table per retrain stage, one line per retrain job (:mod:`acganirl.bench.retrain_stage`): its status, its final and best true-reward
-returns (final: the mean of its last :data:`~acganirl.bench.normalised_section.LAST_EVALUATIONS` evaluations,
-as the normalised section's), both normalised where the task's R_random is known, beside the final of the run's
-own pi_k on the same reward; and the retrain's reward check (``reward_check.json``): r_phi per step on its latest
+One table per retrain stage, one line per retrain job (:mod:`acganirl.bench.retrain_stage`): its status, its final
+and best true-reward returns (final: the mean of its last
+:data:`~acganirl.bench.normalised_section.LAST_EVALUATIONS` evaluations, as the normalised section's), both
+normalised where the task's R_random is known, beside the final of the run's own pi_k on the same reward; and the
+retrain's reward check (``reward_check.json``): r_phi per step on its latest
 transitions against the demonstrations', and whether r_phi overrates what the retrain found.
 
 ::
@@ -30,9 +31,10 @@ from acganirl.tables import markdown_table
 
 WHOSE = {"policy": "the run's pi_k settings", "generator": "the run's AC generator settings",
          "expert": "the env's expert recipe (what learns it from scratch on the true reward)"}
-FIELDS = ["env", "setting", "algo", "seed", "retrain_seed", "learner", "demo_share", "status", "error", "budget", "interactions", "final_return",
-          "best_return", "final", "best", "run_final", "r_phi_retrain", "r_phi_demonstrations", "true_reward_retrain",
-          "true_reward_demonstrations", "overrated", "wall_time_s", "retrain_dir"]
+FIELDS = ["env", "setting", "algo", "seed", "retrain_seed", "learner", "demo_share", "status", "error", "budget",
+          "interactions", "final_return", "best_return", "final", "best", "run_final", "r_phi_retrain",
+          "r_phi_demonstrations", "true_reward_retrain", "true_reward_demonstrations", "overrated", "wall_time_s",
+          "retrain_dir"]
 
 
 def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[dict]:
@@ -44,7 +46,8 @@ def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[di
         spec, run = job.specs[0], runs.get(job.path.parent)
         status = job.status
         row = {"env": spec.env_id, "setting": spec.setting, "algo": spec.algo, "seed": spec.seed,
-               "retrain_seed": job.seed, "learner": job.learner, "demo_share": job.demo_share, "status": status, "budget": job.steps, "retrain_dir": str(job.path)}
+               "retrain_seed": job.seed, "learner": job.learner, "demo_share": job.demo_share, "status": status,
+               "budget": job.steps, "retrain_dir": str(job.path)}
         if status == "failed":
             row["error"] = _read_json(job.path / BENCH_ERROR).get("error", "(error.json unreadable)")
         returns = [(float(r["interactions"]), float(r["eval_return_mean"])) for r in read_csv(job.path / METRICS)]

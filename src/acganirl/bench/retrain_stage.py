@@ -4,9 +4,9 @@ A suite with retrain stages (``Suite.retrains``, each a :class:`~acganirl.bench.
 runs, what ``acganirl retrain`` asks of one run: does a fresh policy, with the run's pi_k settings (or the stage's
 ``learner``'s) and its own seed, learn the task on the frozen r_phi alone? For each stage, each selected finished
 run of an algorithm with a MaxEnt IRL phase gets a retrain job whose folder is the one ``acganirl retrain`` writes
-(``retrain-sSEED``, or ``retrain-LEARNER-sSEED``). Jobs go through the suite's runner like runs: one attempt per fresh process, ``bench.json`` and
-``error.json`` in the retrain's folder, a stopped retrain resumed from its checkpoint and a finished
-one of a smaller budget extended. A retrain reads its run's folder, so on Ray it needs a node that
+(``retrain-sSEED``, or ``retrain-LEARNER-sSEED``). Jobs go through the suite's runner like runs: one attempt per
+fresh process, ``bench.json`` and ``error.json`` in the retrain's folder, a stopped retrain resumed from its
+checkpoint and a finished one of a smaller budget extended. A retrain reads its run's folder, so on Ray it needs a node that
 sees the store.
 """
 

@@ -214,8 +214,8 @@ FEW_DEMO = Suite(
               Setting(FEW_DEMO_SUBSAMPLED_LN, {**_SHARE, **_LN, **_SUBSAMPLED}, algos=("ac-gan-irl", "irl", "gan-irl"),
                       envs=("Hopper-v5", "Walker2d-v5"))),
     metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
-    retrains=(Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",), envs=("Hopper-v5", "Walker2d-v5"),
-                      settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
+    retrains=(Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",),
+                      envs=("Hopper-v5", "Walker2d-v5"), settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
               Retrain(FEW_DEMO_BUDGET, seed=1, learner="generator", algos=("ac-gan-irl",),
                       envs=("Hopper-v5", "Walker2d-v5"), settings=(FEW_DEMO_SHARE_LN,), demo_share=0.5)),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
@@ -354,7 +354,8 @@ def _retrains(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], 
     share a folder name (seed, learner and share)."""
     if value is None:
         return ()
-    stages = tuple(_retrain(v, suite_algos, suite_envs, settings, where) for v in (value if isinstance(value, list) else [value]))
+    tables = value if isinstance(value, list) else [value]
+    stages = tuple(_retrain(v, suite_algos, suite_envs, settings, where) for v in tables)
     folders = [retrain_folder_name(r.seed, r.learner, r.demo_share) for r in stages]
     if len(set(folders)) != len(folders):
         raise UserError(f"{where}: two retrain stages write the same folder {max(folders, key=folders.count)!r}: "
