@@ -46,8 +46,8 @@ def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[di
         spec, run = job.specs[0], runs.get(job.path.parent)
         status = job.status
         row = {"env": spec.env_id, "setting": spec.setting, "algo": spec.algo, "seed": spec.seed,
-               "retrain_seed": job.seed, "learner": job.learner, "demo_share": job.demo_share, "status": status,
-               "budget": job.steps, "retrain_dir": str(job.path)}
+               "retrain_seed": job.stage.seed, "learner": job.stage.learner, "demo_share": job.stage.demo_share,
+               "status": status, "budget": job.stage.steps, "retrain_dir": str(job.path)}
         if status == "failed":
             row["error"] = _read_json(job.path / BENCH_ERROR).get("error", "(error.json unreadable)")
         returns = [(float(r["interactions"]), float(r["eval_return_mean"])) for r in read_csv(job.path / METRICS)]

@@ -55,36 +55,22 @@ class RetrainJob(Job):
     stage: Retrain = Retrain(0)
 
     @property
-    def steps(self) -> int:
-        return self.stage.steps
-
-    @property
-    def seed(self) -> int:
-        return self.stage.seed
-
-    @property
-    def learner(self) -> str:
-        return self.stage.learner
-
-    @property
-    def demo_share(self) -> float:
-        return self.stage.demo_share
-
-    @property
     def config(self) -> dict:
-        share = {"demo_share": self.demo_share} if self.demo_share else {}
-        return {RETRAIN_TASK: {"steps": self.steps, "seed": self.seed, "learner": self.learner, **share}}
+        r = self.stage
+        share = {"demo_share": r.demo_share} if r.demo_share else {}
+        return {RETRAIN_TASK: {"steps": r.steps, "seed": r.seed, "learner": r.learner, **share}}
 
     @property
     def label(self) -> str:
-        how = ([] if self.learner == "policy" else [f"{self.learner} settings"]) + \
-            ([f"{self.demo_share:g} of each batch from the demonstrations"] if self.demo_share else [])
+        r = self.stage
+        how = ([] if r.learner == "policy" else [f"{r.learner} settings"]) + \
+            ([f"{r.demo_share:g} of each batch from the demonstrations"] if r.demo_share else [])
         how = f" ({', '.join(how)})" if how else ""
-        return f"retrain s{self.seed}{how} of {self.specs[0].label}"
+        return f"retrain s{r.seed}{how} of {self.specs[0].label}"
 
     @property
     def status(self) -> RunStatus:
-        return retrain_status(self.path, self.steps)
+        return retrain_status(self.path, self.stage.steps)
 
 
 def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
