@@ -462,6 +462,24 @@ def test_a_suite_file_in_toml_gives_the_same_runs_as_the_same_suite_in_json(tmp_
     assert [s.key for s in expand(suite_from_dict(as_data))] == [s.key for s in expand(SMOKE)]
 
 
+def test_the_documented_suite_files_read_as_suites(tmp_path):
+    """The suite files of the README and of the suites module's docstring are suites as written."""
+    import textwrap
+
+    import acganirl.bench.suites as suites_module
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    examples = {"README": readme.split("```toml\n")[1].split("```")[0],
+                "docstring": textwrap.dedent(suites_module.__doc__.split("has the same fields::\n\n")[1]
+                                             .split("\n\n")[0])}
+    for where, text in examples.items():
+        (tmp_path / f"{where}.toml").write_text(text)
+        suite = load_suite_file(tmp_path / f"{where}.toml")
+        assert suite.name == "pendulum" and suite.envs == ("Pendulum-v1",), where
+        (stage,) = suite.retrains
+        assert (stage.steps, stage.algos, stage.settings) == (20_000, ("ac-gan-irl",), ("lr=1e-3",)), where
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--suite", "nope"], "unknown suite 'nope'"),
     (["--suite", "smoke", "--runner", "spark"], "unknown runner 'spark'"),

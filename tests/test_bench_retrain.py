@@ -12,6 +12,7 @@ from acganirl.bench.retrain_stage import retrain_status
 from acganirl.bench.run_suite import run_suite
 from acganirl.bench.suites import Retrain, load_suite_file, suite_from_dict, suite_to_dict
 from acganirl.errors import UserError
+from acganirl.normalise import random_return
 
 SMALL = {"hidden": [32, 32], "batch_size": 32}
 SUITE = {  # a tiny IRL run and a BC run on InvertedPendulum-v5 (R_random recorded), the IRL run's reward retrained
@@ -54,7 +55,10 @@ def test_a_suites_retrain_stage_retrains_each_reward_once_extends_it_and_reports
     assert math.isclose(float(row["r_phi_retrain"]), check["retrain_latest"]["r_phi"])
     for name in ("final", "best", "run_final"):  # normalised by the recorded R_random and the run's expert
         assert math.isfinite(float(row[name]))
-    assert float(row["best"]) >= float(row["final"])
+    random, expert = random_return("InvertedPendulum-v5"), json.loads((irl_run / "summary.json").read_text())["expert_return"]
+    best_return = max(float(r["eval_return_mean"]) for r in evaluations)
+    assert math.isclose(float(row["best_return"]), best_return)
+    assert math.isclose(float(row["best"]), (best_return - random) / (expert - random))
     text = report.read_text()
     section = text.split("## The learned reward, retrained from scratch")[1].split("\n## ")[0]
     (line,) = [x for x in section.splitlines() if x.startswith("| InvertedPendulum-v5")]
@@ -117,6 +121,16 @@ def test_a_malformed_retrain_stage_is_one_line(retrain, message):
     assert message in str(info.value)
 
 
+def test_a_retrain_stage_that_selects_no_run_is_refused():
+    """Each filter names something of the suite, but no setting makes an IRL run that the stage takes."""
+    settings = [{"name": "default"}, {"name": "bc only", "algos": ["bc"], "overrides": {"bc.steps": 50}}]
+    with pytest.raises(UserError, match="^[^\n]*retrain stage retrain-s1 selects no run") as info:
+        suite_from_dict({**SUITE, "settings": settings, "retrain": {"steps": 100, "settings": ["bc only"]}})
+    assert "none of the suite's settings makes a run of its algos on its envs" in str(info.value)
+    (stage,) = suite_from_dict({**SUITE, "settings": settings, "retrain": {"steps": 100, "settings": ["default"]}}).retrains
+    assert stage.folder == "retrain-s1"
+
+
 def test_the_retrain_stage_reads_from_toml_and_round_trips_through_suite_json(tmp_path):
     path = tmp_path / "suite.toml"
     path.write_text('name = "x"\nalgos = ["irl", "ac-gan-irl"]\nenvs = ["Hopper-v5"]\nseeds = [0]\n[retrain]\nsteps = 300000\n')
@@ -166,6 +180,37 @@ def test_a_retrain_folders_status_follows_its_files(tmp_path):
     assert retrain_status(folder, 100) == "resumable"
     (folder / "error.json").write_text("{}")
     assert retrain_status(folder, 100) == "failed"
+
+
+def test_each_retrain_stage_has_its_own_table_of_its_own_retrains(tmp_path):
+    """Two stages over the same finished run: each table of the report's section, and each line of retrains.csv,
+    is one stage's retrain, read from that stage's folder."""
+    from acganirl.bench.keys import Store
+    from acganirl.bench.retrain_section import retrain_section
+    from acganirl.bench.retrain_stage import stage_jobs
+    from acganirl.bench.run_suite import plan
+    from acganirl.bench.runspec import expand
+
+    suite = suite_from_dict({**SUITE, "retrain": [{"steps": 600}, {"steps": 600, "learner": "generator",
+                                                                   "demo_share": 0.5}]})
+    jobs = plan(expand(suite), Store(tmp_path / "store"))
+    for job in jobs:  # finished runs
+        job.path.mkdir(parents=True)
+        (job.path / "summary.json").write_text("{}")
+        (job.path / "metrics.csv").write_text("interactions\n")
+    retrains = stage_jobs(jobs, suite.retrains)
+    assert [r.path.name for r in retrains] == ["retrain-s1", "retrain-generator-demos0.5-s1"]  # the IRL run's only
+    for job, value in zip(retrains, (10.0, 700.0)):
+        job.path.mkdir()
+        (job.path / "metrics.csv").write_text(f"interactions,eval_return_mean\n600,{value}\n")
+        (job.path / "result.json").write_text(json.dumps({"budget": 600}))
+    (tmp_path / "out").mkdir()
+    text = retrain_section(suite, retrains, [], tmp_path / "out")
+    first, second = text.split("### `retrain-s1`")[1].split("### `retrain-generator-demos0.5-s1`")
+    assert "| 10.0 " in first and "700.0" not in first and "| 700.0 " in second and "| 10.0 " not in second
+    rows = read_csv(tmp_path / "out" / "retrains.csv")
+    assert [(r["learner"], r["demo_share"], r["final_return"]) for r in rows] == [("policy", "0.0", "10.0"),
+                                                                                  ("generator", "0.5", "700.0")]
 
 
 def test_the_few_demo_suite_retrains_the_recommended_rows_reward_from_one_episode_on_hopper_and_walker(tmp_path):
@@ -234,34 +279,49 @@ def test_a_retrain_folder_without_a_checkpoint_is_started_again_unless_it_holds_
         run_retrain({"steps": 4000, "seed": 1}, tmp_path / "elsewhere" / "retrain-s1")
 
 
-def test_a_retrain_of_a_reward_file_since_replaced_is_not_finished_and_cannot_go_on(tmp_path):
-    """A retrain records the SHA-256 of the reward file it trains on; once its run's reward file differs, the stage
-    does not reuse it and its attempt stops with one line, its files kept. A retrain that recorded none is taken
-    as trained on the run's file."""
-    from acganirl.bench.retrain_stage import run_retrain
+def test_a_retrain_of_a_reward_file_since_replaced_is_not_finished_and_is_set_aside(tmp_path):
+    """A retrain records the SHA-256 of the reward file it trains on; once its run's reward file differs (the run was
+    extended), the stage does not reuse it: its attempt renames the folder FOLDER.reward-DIGEST, files and all, and
+    retrains the run's reward of now. A retrain that recorded none is taken as trained on the run's file."""
+    from acganirl.bench.retrain_stage import run_retrain, set_aside_if_reward_changed
     from acganirl.retrain_record import record_reward, reward_changed, reward_digest
 
     run = tmp_path / "run"
     folder = run / "retrain-s1"
-    folder.mkdir(parents=True)
+    run.mkdir()
     (run / "config.json").write_text("{}")
     (run / "reward.msgpack").write_bytes(b"r_phi, first")
-    (folder / "config.json").write_text("{}")
-    (folder / "metrics.csv").write_text("interactions,eval_return_mean\n2000,10.0\n")
-    (folder / "result.json").write_text(json.dumps({"budget": 2000}))
+    first = hashlib.sha256(b"r_phi, first").hexdigest()
+
+    def finished_retrain(record: str | None):
+        folder.mkdir()
+        (folder / "config.json").write_text("{}")
+        (folder / "metrics.csv").write_text("interactions,eval_return_mean\n2000,10.0\n")
+        (folder / "result.json").write_text(json.dumps({"budget": 2000}))
+        if record is not None:
+            (folder / "reward_from.json").write_text(record)
+
+    finished_retrain(None)
     assert retrain_status(folder, 2000) == "finished" and not reward_changed(folder)  # no record: taken as is
+    assert set_aside_if_reward_changed(folder) is None and folder.is_dir()
     record_reward(folder, run / "reward.msgpack", reward_digest(run / "reward.msgpack"))
-    assert json.loads((folder / "reward_from.json").read_text())["sha256"] == \
-        hashlib.sha256(b"r_phi, first").hexdigest()
-    assert retrain_status(folder, 2000) == "finished"
+    assert json.loads((folder / "reward_from.json").read_text())["sha256"] == first
+    assert retrain_status(folder, 2000) == "finished" and set_aside_if_reward_changed(folder) is None
 
     (run / "reward.msgpack").write_bytes(b"r_phi, second")
     assert reward_changed(folder) and retrain_status(folder, 2000) == "resumable"
-    with pytest.raises(UserError, match="was trained on another reward file than .*reward.msgpack holds now") as info:
-        run_retrain({"steps": 2000, "seed": 1}, folder)
-    assert "\n" not in str(info.value) and (folder / "result.json").is_file() and (folder / "metrics.csv").is_file()
+    aside = set_aside_if_reward_changed(folder)
+    assert aside == run / f"retrain-s1.reward-{first[:8]}" and not folder.exists()
+    assert json.loads((aside / "result.json").read_text()) == {"budget": 2000} and (aside / "metrics.csv").is_file()
+    assert set_aside_if_reward_changed(folder) is None  # nothing left there
 
-    (folder / "reward_from.json").write_text("{not json")
+    finished_retrain(json.dumps({"sha256": first}))  # another of the same reward: a name of its own
+    assert set_aside_if_reward_changed(folder) == run / f"retrain-s1.reward-{first[:8]}-2"
+    finished_retrain("{not json")
     assert reward_changed(folder) and retrain_status(folder, 2000) == "resumable"  # not taken as finished
-    with pytest.raises(UserError, match="reward_from.json is not readable"):
+    assert set_aside_if_reward_changed(folder) == run / "retrain-s1.reward-unreadable"
+
+    finished_retrain(json.dumps({"sha256": first}))  # an attempt sets it aside before it trains on the run's reward
+    with pytest.raises(UserError, match="reward.msgpack is corrupt or not a reward file"):  # (not a real one here)
         run_retrain({"steps": 2000, "seed": 1}, folder)
+    assert (run / f"retrain-s1.reward-{first[:8]}-3" / "result.json").is_file()

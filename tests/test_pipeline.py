@@ -23,8 +23,8 @@ from acganirl.experts import EXPERT_RECIPES
 from acganirl.irl.reward import MaxEntReward
 from acganirl.pipeline import Pipeline, PipelineConfig, demo_split, resume_pipeline, run_pipeline
 from acganirl.presets import preset_config
-from acganirl.reward_export import (LearnedRewardWrapper, expert_learner_config, load_reward, overrates, retrain,
-                                     run_policy_config)
+from acganirl.retrain_record import overrates
+from acganirl.reward_export import LearnedRewardWrapper, expert_learner_config, load_reward, retrain, run_policy_config
 from acganirl.rundir import RunDir
 from acganirl.shipped_data import DEFAULT_DATA_DIR
 
@@ -222,7 +222,7 @@ def test_retrain_takes_the_runs_pi_k_settings_and_a_fresh_policy(tmp_path):
     assert mixed.demonstrations.size == len(demos.obs) and np.array_equal(mixed.demonstrations.obs, demos.obs)
     resumed, _ = retrain(tmp_path / "run", steps=600, seed=3, progress=False, learner="expert", demo_share=0.5)
     assert resumed.demonstrations.size == len(demos.obs) and resumed.config.total_steps == 600
-    with pytest.raises(UserError, match="is a retrain with demo_share 0.5, not 0.25: choose another --out"):
+    with pytest.raises(UserError, match="is a retrain with demo_share 0.5, not 0.25: move it away or retrain into another folder"):
         retrain(tmp_path / "run", steps=600, seed=3, progress=False, learner="expert", demo_share=0.25,
                 out=resumed.run_dir.path)
     with pytest.raises(UserError, match="^no expert recipe for Swimmer-v5: retrain with --learner policy or generator$"):

@@ -287,22 +287,25 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
     if check_file.is_file():
         import json
 
+        from acganirl.retrain_record import overrates
+
         check = json.loads(check_file.read_text())
         if "skipped" in check:
             print(f"reward check skipped: {check['skipped']}")
         else:
             demo, mine = check["demonstrations"], check["retrain_latest"]
+            overrated = ("; r_phi pays this policy more than the demonstrations for less true reward: it overrates "
+                         "what the policy found") if overrates(demo, mine) else ""
             print(f"r_phi per step: {mine['r_phi']:.2f} on the retrain's last {mine['transitions']} transitions (true "
                   f"reward {mine['true_reward']:.2f}), {demo['r_phi']:.2f} on the demonstrations (true reward "
-                  f"{demo['true_reward']:.2f})" + ("; r_phi pays this policy more than the demonstrations for less true "
-                                                  "reward: it overrates what the policy found" if check["overrated"] else ""))
+                  f"{demo['true_reward']:.2f}){overrated}")
     summary = Path(run_dir) / "summary.json"
     if summary.is_file():
         import json
 
         import numpy as np
 
-        from acganirl.normalise import normalised_return, random_return
+        from acganirl.normalise import LAST_EVALUATIONS, normalised_return, random_return
 
         env_id, expert = trained.config.env_id, json.loads(summary.read_text())["expert_return"]
         try:
@@ -310,10 +313,10 @@ def retrain(run_dir: Positional[Path], steps: int = 30_000, seed: int = 1, progr
         except UserError:  # never measured for this env: the true return above is the report
             random = None
         if random is not None and expert is not None:
-            last5 = np.mean([row["eval_return_mean"] for row in trained.evaluations[-5:]])
-            score = float(normalised_return(last5, random, expert))
-            print(f"normalised (R - R_random) / (R_expert - R_random), mean of the last 5 evaluations: {score:.2f} "
-                  f"(R_expert {expert:.1f}, R_random {random:.1f})")
+            final = np.mean([row["eval_return_mean"] for row in trained.evaluations[-LAST_EVALUATIONS:]])
+            score = float(normalised_return(final, random, expert))
+            print(f"normalised (R - R_random) / (R_expert - R_random), mean of the last {LAST_EVALUATIONS} "
+                  f"evaluations: {score:.2f} (R_expert {expert:.1f}, R_random {random:.1f})")
 
 
 def evaluate(expert_file: Positional[Path], episodes: int = 10, seed: int = 0) -> None:

@@ -20,6 +20,8 @@ import numpy as np
 from acganirl.errors import UserError
 from acganirl.shipped_data import DEFAULT_DATA_DIR, manifest_path, read_manifest, update_manifest_table
 
+LAST_EVALUATIONS = 5
+"""A curve's final score is the mean of its last this many evaluations (the few-demo protocol's "final")."""
 RANDOM_EPISODES = 100
 RANDOM_SEED_OFFSET = 3_000_000
 """Episode i of the random policy's measurement starts from ``reset(seed=RANDOM_SEED_OFFSET + i)``; its

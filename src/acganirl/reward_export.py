@@ -146,18 +146,13 @@ def find_reward(run_dir: str | os.PathLike) -> Path:
     return path
 
 
-LEARNERS = RETRAIN_LEARNERS
-"""Whose settings a retrain takes: pi_k's (the IRL phase's learner), the AC generator's, or the env's expert recipe
-(:func:`expert_learner_config`)."""
-
-
 def run_policy_config(run_dir: str | os.PathLike, learner: str = "policy") -> TrainConfig | None:
     """pi_k's (or with ``learner="generator"`` the AC generator's) settings in an IRL run folder's
     ``config.json``; None for a bare reward file or a folder without one."""
     from acganirl.config import from_dict
 
-    if learner not in LEARNERS:
-        raise UserError(f"unknown learner {learner!r}: use {' or '.join(LEARNERS)}")
+    if learner not in ("policy", "generator"):  # the expert recipe is not in the run's config: expert_learner_config
+        raise UserError(f"a run folder's config.json has the settings of the policy and the generator, not {learner!r}")
     path = Path(run_dir) / CONFIG
     if not path.is_file():
         return None
@@ -201,6 +196,8 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
     """
     from acganirl.rl.learner import Learner
 
+    if learner not in RETRAIN_LEARNERS:
+        raise UserError(f"unknown learner {learner!r}: use {', '.join(RETRAIN_LEARNERS)}")
     reward_path = find_reward(run_dir)
     reward = load_reward(reward_path)
     digest = reward_digest(reward_path)
@@ -216,10 +213,10 @@ def retrain(run_dir: str | os.PathLike, steps: int, seed: int, out: str | os.Pat
                                demonstrations=demonstrations)
         if fresh.config.seed != seed or fresh.config.env_id != reward.env_id:
             raise UserError(f"{out} is a retrain of {fresh.config.env_id} with seed {fresh.config.seed}, "
-                            f"not {reward.env_id} with seed {seed}: choose another --out")
+                            f"not {reward.env_id} with seed {seed}: move it away or retrain into another folder")
         if fresh.config.demo_share != demo_share:
             raise UserError(f"{out} is a retrain with demo_share {fresh.config.demo_share:g}, not {demo_share:g}: "
-                            "choose another --out")
+                            "move it away or retrain into another folder")
         if not (out / REWARD_FROM).is_file():  # made before the record: from now on it is held to this file
             record_reward(out, reward_path, digest)
         fresh.extend(max(steps, fresh.config.total_steps))

@@ -47,11 +47,10 @@ from acganirl.bench.figures import ROW_STYLE, _save  # noqa: E402
 from acganirl.bench.records import Outcome, phase_of, rows_of, write_csv  # noqa: E402
 from acganirl.bench.suites import Suite  # noqa: E402
 from acganirl.errors import UserError  # noqa: E402
-from acganirl.normalise import expert_ratio, normalised_return, random_return  # noqa: E402
+from acganirl.normalise import LAST_EVALUATIONS, expert_ratio, normalised_return, random_return  # noqa: E402
 from acganirl.plots import interactions_axis, n_seeds  # noqa: E402
 from acganirl.tables import markdown_table  # noqa: E402
 
-LAST_EVALUATIONS = 5
 THRESHOLD = 0.9
 BOOTSTRAP_REPS = 2_000
 BOOTSTRAP_SEED = 0

@@ -61,10 +61,10 @@ first evaluation to its final return (the mean of the evaluations in the last {l
 std of a loss over the update calls in the last {last:.0%} of the phase (at least its last {calls})."""
 
 
-def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[str] = (),
-                 retrains: list[RetrainJob] = ()) -> Path:
+def write_report(suite: Suite, outcomes: list[Outcome], out: Path, notes: list[str],
+                 retrains: list[RetrainJob]) -> Path:
     """Write the results directory ``out`` (module docstring); the path of its ``report.md``. ``retrains``: the
-    suite's retrain jobs of every stage (:mod:`.retrain_stage`), for a suite with retrain stages."""
+    suite's retrain jobs of every stage (:func:`.retrain_stage.stage_jobs`; none for a suite without a stage)."""
     out.mkdir(parents=True, exist_ok=True)
     link_runs(outcomes, out / "runs")
     (out / "suite.json").write_text(json.dumps(suite_to_dict(suite), indent=2) + "\n")

@@ -2,7 +2,7 @@
 
 One table per retrain stage, one line per retrain job (:mod:`acganirl.bench.retrain_stage`): its status, its final
 and best true-reward returns (final: the mean of its last
-:data:`~acganirl.bench.normalised_section.LAST_EVALUATIONS` evaluations, as the normalised section's), both
+:data:`~acganirl.normalise.LAST_EVALUATIONS` evaluations, as the normalised section's), both
 normalised where the task's R_random is known, beside the final of the run's own pi_k on the same reward; and the
 retrain's reward check (``reward_check.json``): r_phi per step on its latest
 transitions against the demonstrations', and whether r_phi overrates what the retrain found.
@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from acganirl.algorithms import IRL_PHASE
-from acganirl.bench.normalised_section import LAST_EVALUATIONS, random_returns
+from acganirl.bench.normalised_section import curve_scores, random_returns
 from acganirl.bench.records import Outcome, read_csv, write_csv
 from acganirl.bench.retrain_stage import RetrainJob
 from acganirl.bench.suites import Retrain, Suite
-from acganirl.normalise import normalised_return
+from acganirl.normalise import LAST_EVALUATIONS
 from acganirl.retrain_record import OVERRATED_MARGIN, overrates
-from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK, retrain_folder_name
+from acganirl.run_files import BENCH_ERROR, METRICS, RESULT, REWARD_CHECK
 from acganirl.tables import markdown_table
 
 WHOSE = {"policy": "the run's pi_k settings", "generator": "the run's AC generator settings",
@@ -58,12 +58,11 @@ def retrain_rows(retrains: list[RetrainJob], outcomes: list[Outcome]) -> list[di
             row.update(interactions=int(returns[-1][0]), final_return=float(values[-LAST_EVALUATIONS:].mean()),
                        best_return=float(values.max()))
             if random is not None and expert is not None:
-                row.update(final=_normalised(row["final_return"], random, expert),
-                           best=_normalised(row["best_return"], random, expert))
-        if run is not None and random is not None and expert is not None:
-            own = [v for _, v in run.phase_evaluations(IRL_PHASE)][-LAST_EVALUATIONS:]
-            if own:
-                row["run_final"] = _normalised(float(np.mean(own)), random, expert)
+                scores = curve_scores(returns, random, expert)
+                row.update(final=scores.final, best=scores.best)
+        own = run.phase_evaluations(IRL_PHASE) if run is not None else []
+        if own and random is not None and expert is not None:
+            row["run_final"] = curve_scores(own, random, expert).final
         row.update(_check_cells(job.path / REWARD_CHECK))
         result = _read_json(job.path / RESULT)
         row.update({k: result[k] for k in ("budget", "wall_time_s") if k in result})  # a larger budget made before
@@ -99,12 +98,11 @@ def _stage_lines(r: Retrain, rows: list[dict]) -> list[str]:
                                             r.settings and f"settings {', '.join(r.settings)}") if x) + ")"
     share_flag = f" --demo-share {r.demo_share:g}" if r.demo_share else ""
     share_words = f", {r.demo_share:g} of every policy batch from the run's training demonstrations" if r.demo_share else ""
-    folder = retrain_folder_name(r.seed, r.learner, r.demo_share)
-    lines = [f"### `{folder}`: {WHOSE[r.learner]}{share_words}", "",
+    lines = [f"### `{r.folder}`: {WHOSE[r.learner]}{share_words}", "",
              f"Each finished run's{which} reward, by a fresh policy with {WHOSE[r.learner]} and seed {r.seed}, for "
              f"{r.steps:,} interactions (`acganirl retrain RUN --steps {r.steps} --seed {r.seed}"
              f"{'' if r.learner == 'policy' else f' --learner {r.learner}'}{share_flag}`{share_words}; its folder is "
-             f"the run's `{folder}`)."]
+             f"the run's `{r.folder}`)."]
     if not rows:
         return lines + ["", "No run of an algorithm that learns a reward has finished yet."]
     table = [[x["env"], x["setting"], x["algo"], x["seed"], _status(x), _cell(x.get("final_return"), ".1f"),
@@ -134,10 +132,6 @@ def _read_json(path: Path) -> dict:
     except (OSError, ValueError):
         return {}
     return data if isinstance(data, dict) else {}
-
-
-def _normalised(value: float, random: float, expert: float) -> float:
-    return float(normalised_return(value, random, expert))
 
 
 def _status(row: dict) -> str:

@@ -6,14 +6,15 @@ runs, what ``acganirl retrain`` asks of one run: does a fresh policy, with the r
 run of an algorithm with a MaxEnt IRL phase gets a retrain job whose folder is the one ``acganirl retrain`` writes
 (``retrain-sSEED``, or ``retrain-LEARNER-sSEED``). Jobs go through the suite's runner like runs: one attempt per
 fresh process, ``bench.json`` and ``error.json`` in the retrain's folder, a stopped retrain resumed from its
-checkpoint and a finished one of a smaller budget extended. A retrain reads its run's folder, so on Ray it needs a node that
-sees the store.
+checkpoint and a finished one of a smaller budget extended; one made on a reward file its run has replaced since (an
+extended run) is set aside and made again. A retrain reads its run's folder, so on Ray it needs a node that sees the
+store.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from acganirl.algorithms import algorithm
@@ -22,19 +23,15 @@ from acganirl.bench.jobs import Job, read_record
 from acganirl.bench.status import RunStatus
 from acganirl.bench.suites import Retrain
 from acganirl.errors import UserError
-from acganirl.retrain_record import require_same_reward, reward_changed
-from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT, REWARD, retrain_folder_name
-
-
-def retrain_folder(run_dir: Path, seed: int, learner: str = "policy", demo_share: float = 0.0) -> Path:
-    """Where ``acganirl retrain RUN_DIR --seed SEED --learner LEARNER --demo-share SHARE`` writes."""
-    return run_dir / retrain_folder_name(seed, learner, demo_share)
+from acganirl.retrain_record import reward_changed
+from acganirl.run_files import BENCH_ERROR, CHECKPOINT, CONFIG, METRICS, RESULT, REWARD_FROM
 
 
 def retrain_status(path: Path, steps: int) -> RunStatus:
     """``finished``: its ``result.json`` has a budget of at least ``steps`` and its run's reward file is the one
     it was trained on; ``failed``: its last attempt failed; ``resumable``: a retrain was started (or finished on a
-    smaller budget, which is extended, or on a reward file since replaced, which ``acganirl retrain`` refuses)."""
+    smaller budget, which is extended, or on a reward file since replaced, which :func:`run_retrain` sets aside and
+    makes again)."""
     result = path / RESULT
     if result.is_file() and (path / METRICS).is_file() and not reward_changed(path):
         try:
@@ -52,7 +49,7 @@ class RetrainJob(Job):
     """The retrain of one finished run by the suite's ``stage`` (``path`` is its retrain folder; ``specs`` are the
     run's)."""
 
-    stage: Retrain = Retrain(0)
+    stage: Retrain = field(kw_only=True)
 
     @property
     def config(self) -> dict:
@@ -81,7 +78,7 @@ def retrain_jobs(jobs: list[Job], retrain: Retrain) -> list[RetrainJob]:
         specs = selected_specs(job, retrain)
         if job.status != "finished" or not specs:
             continue
-        path = retrain_folder(job.path, retrain.seed, retrain.learner, retrain.demo_share)
+        path = job.path / retrain.folder
         out.append(RetrainJob(f"{job.key}-{path.name}", path, specs,
                               attempts=read_record(path).get("attempts", []), stage=retrain))
     return out
@@ -108,11 +105,31 @@ def run_retrain(task: dict, path: Path) -> None:
     run_dir = path.parent
     if not (run_dir / CONFIG).is_file():
         raise UserError(f"the retrain in {path} needs its run's folder {run_dir}, which this process cannot see")
-    if (run_dir / REWARD).is_file() and ((path / CHECKPOINT).is_file() or (path / RESULT).is_file()):
-        require_same_reward(path, run_dir / REWARD)  # an attempt with neither is removed below, record and all
+    set_aside_if_reward_changed(path)
     start_clean(path)
     retrain(run_dir, task["steps"], task["seed"], out=path, progress=False, learner=task.get("learner", "policy"),
             demo_share=task.get("demo_share", 0.0))
+
+
+def set_aside_if_reward_changed(path: Path) -> Path | None:
+    """A retrain trained on a reward file its run no longer holds (the run was extended since) is renamed
+    ``FOLDER.reward-DIGEST`` (the first 8 hex digits of the reward it trained on), so that the stage retrains the
+    run's reward of now in ``path``; the new name, or None where the retrain trained on the run's reward (or none
+    was made)."""
+    if not reward_changed(path):
+        return None
+    try:
+        old = json.loads((path / REWARD_FROM).read_text())["sha256"][:8]
+    except (OSError, ValueError, KeyError, TypeError):
+        old = "unreadable"
+    aside = path.with_name(f"{path.name}.reward-{old}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = path.with_name(f"{path.name}.reward-{old}-{n}")
+    path.rename(aside)
+    print(f"{path} was trained on a reward file its run no longer holds: moved to {aside.name}; retraining")
+    return aside
 
 
 def start_clean(path: Path) -> None:

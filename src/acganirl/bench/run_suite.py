@@ -27,7 +27,7 @@ from acganirl.bench.runspec import RunSpec, expand
 from acganirl.bench.status import STATUSES
 from acganirl.bench.suites import Suite
 from acganirl.errors import UserError
-from acganirl.run_files import CONFIG, retrain_folder_name
+from acganirl.run_files import CONFIG
 from acganirl.tables import markdown_table
 
 DEFAULT_STORE = Path("runs")
@@ -111,7 +111,7 @@ def run_suite(suite: Suite, out: Path, store: Path = DEFAULT_STORE, runner: str 
     for stage in suite.retrains:
         mine = [r for r in retrains if r.stage == stage]
         waiting = sum(j.status != "finished" and bool(selected_specs(j, stage)) for j in jobs)
-        log(f"retrain stage {retrain_folder_name(stage.seed, stage.learner, stage.demo_share)}: "
+        log(f"retrain stage {stage.folder}: "
             f"{_count(len(mine), 'retrain')} of finished runs ({sum(r.status == 'finished' for r in mine)} finished); "
             f"{waiting} selected runs not finished yet")
     if dry_run:

@@ -29,10 +29,9 @@ Built-in suites (:data:`SUITES`): ``paper``, ``lr``, ``smoke`` and ``few-demo``.
                                     # ([[retrain]] once per stage for several, each with its own seed, learner, share)
     steps = 20000
     seed = 1
-    algos = ["irl"]                 # optional: only these algorithms' rewards (default: every IRL algorithm's)
+    algos = ["ac-gan-irl"]          # optional: only these algorithms' rewards (default: every IRL algorithm's)
     envs = ["Pendulum-v1"]          # optional: and on these envs only
     settings = ["lr=1e-3"]          # optional: and of these settings only
-    envs = ["Pendulum-v1"]          # optional: and on these envs only
 
 **The paper's budgets.** The paper trains "nearly 10,000, 20,000 and 30,000 iterations"
 (InvertedPendulum, Hopper, HalfCheetah) with "the number of iterations for each round of
@@ -90,6 +89,11 @@ class Retrain:
     demo_share: float = 0.0
     """The share of every policy batch drawn from the run's training demonstrations (``acganirl retrain
     --demo-share``); the folder then has ``-demosSHARE`` before the seed."""
+
+    @property
+    def folder(self) -> str:
+        """The retrain's folder inside each run's, as ``acganirl retrain`` names it (``retrain-expert-demos0.5-s1``)."""
+        return retrain_folder_name(self.seed, self.learner, self.demo_share)
 
     def applies_to(self, algo: str, env_id: str, setting: str) -> bool:
         return ((self.algos is None or algo in self.algos) and (self.envs is None or env_id in self.envs)
@@ -356,10 +360,15 @@ def _retrains(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], 
         return ()
     tables = value if isinstance(value, list) else [value]
     stages = tuple(_retrain(v, suite_algos, suite_envs, settings, where) for v in tables)
-    folders = [retrain_folder_name(r.seed, r.learner, r.demo_share) for r in stages]
+    folders = [r.folder for r in stages]
     if len(set(folders)) != len(folders):
         raise UserError(f"{where}: two retrain stages write the same folder {max(folders, key=folders.count)!r}: "
                         "give them another seed, learner or demo_share")
+    for stage in stages:
+        if not any(stage.applies_to(algo, env_id, s.name) and s.applies_to(algo, env_id)
+                   for algo in suite_algos if algo in IRL_ALGOS for env_id in suite_envs for s in settings):
+            raise UserError(f"{where}: retrain stage {stage.folder} selects no run: none of the suite's settings makes "
+                            "a run of its algos on its envs (an IRL algorithm's)")
     return stages
 
 
