@@ -22,7 +22,7 @@ from acganirl.bench.keys import Store, config_key
 from acganirl.bench.runspec import expand
 from acganirl.bench.run_suite import run_suite
 from acganirl.bench.runner import blas_threads, cpu_slots
-from acganirl.bench.suites import SMOKE, SUITES, Setting, load_suite_file, suite_from_dict, suite_to_dict
+from acganirl.bench.suites import SMOKE, SUITES, Cells, Setting, load_suite_file, suite_from_dict, suite_to_dict
 from acganirl.cli import main as cli_main
 from acganirl.errors import UserError
 
@@ -478,6 +478,36 @@ def test_the_documented_suite_files_read_as_suites(tmp_path):
         assert suite.name == "pendulum" and suite.envs == ("Pendulum-v1",), where
         (stage,) = suite.retrains
         assert (stage.steps, stage.algos, stage.settings) == (20_000, ("ac-gan-irl",), ("lr=1e-3",)), where
+        assert suite.settings[0].seeds == (0, 1), where
+        assert suite.settings[1].parts == (Cells(("ac-gan-irl",)), Cells(("irl",), seeds=(0,))), where
+
+
+def test_a_setting_in_parts_runs_the_cells_of_each_part_and_no_other():
+    suite = suite_from_dict({
+        "name": "parts", "algos": ["ac-gan-irl", "irl", "bc"], "envs": ["Hopper-v5", "Walker2d-v5"], "seeds": [0, 1, 2],
+        "settings": [{"name": "all"}, {"name": "some", "overrides": {"n_demos": 1},
+                                       "parts": [{"algos": ["bc"]}, {"algos": ["irl"], "envs": ["Hopper-v5"], "seeds": [0, 2]}]},
+                     {"name": "two seeds", "algos": ["irl"], "seeds": [1]}]})
+    cells = {(s.setting, s.algo, s.env_id, s.seed) for s in expand(suite)}
+    assert {c for c in cells if c[0] == "some"} == {
+        *(("some", "bc", env, seed) for env in ("Hopper-v5", "Walker2d-v5") for seed in (0, 1, 2)),
+        ("some", "irl", "Hopper-v5", 0), ("some", "irl", "Hopper-v5", 2)}
+    assert {c for c in cells if c[0] == "two seeds"} == {("two seeds", "irl", env, 1) for env in ("Hopper-v5", "Walker2d-v5")}
+    assert len({c for c in cells if c[0] == "all"}) == 18
+    assert suite_from_dict(json.loads(json.dumps(suite_to_dict(suite)))) == suite
+
+
+@pytest.mark.parametrize("setting, message", [
+    ({"name": "s", "seeds": [3]}, r"settings\[0\].seeds has 3, not among the suite's seeds 0, 1"),
+    ({"name": "s", "seeds": "0"}, r"settings\[0\].seeds must be a non-empty list of integers"),
+    ({"name": "s", "algos": ["bc"], "parts": [{"seeds": [0]}]}, r"settings\[0\].parts must be a non-empty list"),
+    ({"name": "s", "parts": []}, r"settings\[0\].parts must be a non-empty list"),
+    ({"name": "s", "parts": [{"seed": [0]}]}, r"settings\[0\].parts\[0\] must be a table of algos, envs and seeds"),
+    ({"name": "s", "parts": [{"envs": ["Hopper-v5"], "seeds": [5]}]}, r"settings\[0\].parts\[0\].seeds has 5"),
+])
+def test_bad_setting_cells_are_one_line(setting, message):
+    with pytest.raises(UserError, match=message):
+        suite_from_dict({"name": "bad", "algos": ["bc"], "envs": ["Hopper-v5"], "seeds": [0, 1], "settings": [setting]})
 
 
 @pytest.mark.parametrize("argv, message", [

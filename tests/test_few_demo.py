@@ -105,10 +105,17 @@ def test_the_few_demo_suite_expands_to_its_protocol():
     shared = [s for s in specs if s.setting == FEW_DEMO_SHARE]
     normed = [s for s in specs if s.setting == FEW_DEMO_SHARE_LN]
     normed_subsampled = [s for s in specs if s.setting == FEW_DEMO_SUBSAMPLED_LN]
-    assert len(whole) == 4 * 4 * 3 and len(subsampled) == 2 * 4 * 3 and len(shared) == 4 * 3 and len(normed) == 3 * 4 * 3
-    assert len(normed_subsampled) == 3 * 2 * 3
+    assert len(normed) == 3 * 4 * 3 and len(normed_subsampled) == 3 * 2 * 3  # the recommended setting: every cell
     assert {s.env_id for s in subsampled} == {s.env_id for s in normed_subsampled} == {"Hopper-v5", "Walker2d-v5"}
-    assert {s.algo for s in shared} == {"ac-gan-irl"}
+    # The preset as it is: AC-GAN-IRL and BC from one episode, BC from four, everywhere; its other rows where measured.
+    rows = lambda specs, algo: {(s.env_id, s.seed) for s in specs if s.algo == algo}  # noqa: E731
+    everywhere = {(env_id, seed) for env_id in FEW_DEMO.envs for seed in FEW_DEMO.seeds}
+    assert rows(whole, "ac-gan-irl") == rows(whole, "bc") == everywhere
+    assert rows(whole, "irl") == {("Hopper-v5", 0), ("Hopper-v5", 1), ("Hopper-v5", 2), ("Walker2d-v5", 0)}
+    assert rows(whole, "gan-irl") == {*(("Hopper-v5", seed) for seed in (0, 1, 2)), ("Walker2d-v5", 0), ("Walker2d-v5", 1)}
+    assert rows(subsampled, "bc") == {(env_id, seed) for env_id in ("Hopper-v5", "Walker2d-v5") for seed in (0, 1, 2)}
+    assert rows(subsampled, "ac-gan-irl") == {("Hopper-v5", 0), ("Walker2d-v5", 0)} and len(subsampled) == 8
+    assert rows(shared, "ac-gan-irl") == {("Walker2d-v5", seed) for seed in (0, 1, 2)} and len(shared) == 3
     assert {s.algo for s in normed} == {s.algo for s in normed_subsampled} == {"ac-gan-irl", "irl", "gan-irl"}
     for s in specs:
         c = s.config

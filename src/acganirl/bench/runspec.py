@@ -47,9 +47,9 @@ def expand(suite: Suite) -> list[RunSpec]:
     for env_id in suite.envs:
         for setting in suite.settings:
             for algo in suite.algos:
-                if not setting.applies_to(algo, env_id):
-                    continue
                 for seed in suite.seeds:
+                    if not setting.applies_to(algo, env_id, seed):
+                        continue
                     where = f"suite {suite.name}, {algo} on {env_id}, setting {setting.name}"
                     config = preset_config(suite.preset, algo=algo, env_id=env_id, seed=seed)
                     for overrides in (suite.common, suite.per_env.get(env_id, {}), setting.overrides):

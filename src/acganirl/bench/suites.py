@@ -24,7 +24,12 @@ Built-in suites (:data:`SUITES`): ``paper``, ``lr``, ``smoke`` and ``few-demo``.
     name = "lr=1e-3"
     algos = ["ac-gan-irl"]          # optional: the setting's runs are made for these algos only
     envs = ["Pendulum-v1"]          # optional: and on these envs only
+    seeds = [0, 1]                  # optional: and with these of the suite's seeds only
     overrides = { "generator.agent.actor_lr" = 1e-3, "generator.agent.critic_lr" = 1e-3 }
+    [[settings]]
+    name = "one demonstration"
+    overrides = { n_demos = 1 }
+    parts = [{ algos = ["ac-gan-irl"] }, { algos = ["irl"], seeds = [0] }]  # optional: the cells of any part
     [retrain]                       # optional: each finished run's learned reward, retrained from scratch
                                     # ([[retrain]] once per stage for several, each with its own seed, learner, share)
     steps = 20000
@@ -57,16 +62,39 @@ from acganirl.run_files import RETRAIN_LEARNERS, retrain_folder_name
 
 
 @dataclass(frozen=True)
+class Cells:
+    """(algorithm, env, seed) cells of a suite's grid: every one, or only those of ``algos``, ``envs`` and ``seeds``."""
+
+    algos: tuple[str, ...] | None = None
+    envs: tuple[str, ...] | None = None
+    seeds: tuple[int, ...] | None = None
+
+    def hold(self, algo: str, env_id: str | None = None, seed: int | None = None) -> bool:
+        """Whether the cells hold ``algo`` (on ``env_id``, with ``seed``; None: on some env, with some seed)."""
+        return ((self.algos is None or algo in self.algos) and (env_id is None or self.envs is None or env_id in self.envs)
+                and (seed is None or self.seeds is None or seed in self.seeds))
+
+
+@dataclass(frozen=True)
 class Setting:
-    """A named set of config overrides, for every algorithm and env of the suite or only for ``algos`` and ``envs``."""
+    """A named set of config overrides, for every algorithm, env and seed of the suite or only for ``algos``,
+    ``envs`` and ``seeds``; or, with ``parts``, for the cells of any of the parts."""
 
     name: str
     overrides: dict = field(default_factory=dict)
     algos: tuple[str, ...] | None = None
     envs: tuple[str, ...] | None = None
+    seeds: tuple[int, ...] | None = None
+    parts: tuple[Cells, ...] = ()
+    """Groups of cells, each with its own algos, envs and seeds, in place of the setting's own filters (which are
+    then None): a setting measured on some rows of some envs only, each row where it was."""
 
-    def applies_to(self, algo: str, env_id: str | None = None) -> bool:
-        return (self.algos is None or algo in self.algos) and (env_id is None or self.envs is None or env_id in self.envs)
+    def __post_init__(self):
+        if self.parts and (self.algos, self.envs, self.seeds) != (None, None, None):
+            raise ValueError(f"setting {self.name!r}: give parts or algos, envs and seeds, not both")
+
+    def applies_to(self, algo: str, env_id: str | None = None, seed: int | None = None) -> bool:
+        return any(cells.hold(algo, env_id, seed) for cells in self.parts or (Cells(self.algos, self.envs, self.seeds),))
 
 
 @dataclass(frozen=True)
@@ -207,30 +235,39 @@ FEW_DEMO_SUBSAMPLED_LN = "4 episodes, 1 in 20, demo share 0.5, critic LayerNorm"
 _SHARE = {"n_demos": 1, "generator.demo_share": 0.5, "policy.demo_share": 0.5}
 _LN = {"generator.agent.critic_layer_norm": True, "policy.agent.critic_layer_norm": True}
 _SUBSAMPLED = {"n_demos": 4, "demo_subsample": 20}
+_TWO_ENVS = ("Hopper-v5", "Walker2d-v5")
+"""The subsampled protocol's envs."""
 FEW_DEMO = Suite(
     name="few-demo", preset="few-demo", algos=ALGOS, envs=FEW_DEMO_ENVS, seeds=(0, 1, 2),
     per_env={env_id: {"demo_set": f"{env_id}-strong"} for env_id in FEW_DEMO_ENVS},
     common={"total_steps": FEW_DEMO_BUDGET, "expert_level": "set"},
-    settings=(Setting("1 episode", {"n_demos": 1}),
-              Setting("4 episodes, 1 in 20", _SUBSAMPLED, envs=("Hopper-v5", "Walker2d-v5")),
-              Setting(FEW_DEMO_SHARE, _SHARE, algos=("ac-gan-irl",)),
+    # The first three settings are steps towards the LayerNorm setting: their rows other than AC-GAN-IRL's and
+    # BC's from one episode, and BC's from four, run only where they were measured before it replaced them.
+    settings=(Setting("1 episode", {"n_demos": 1}, parts=(
+                  Cells(("ac-gan-irl", "bc")), Cells(("irl", "gan-irl"), ("Hopper-v5",)),
+                  Cells(("gan-irl",), ("Walker2d-v5",), (0, 1)), Cells(("irl",), ("Walker2d-v5",), (0,)))),
+              Setting("4 episodes, 1 in 20", _SUBSAMPLED, parts=(
+                  Cells(("bc",), _TWO_ENVS), Cells(("ac-gan-irl",), _TWO_ENVS, (0,)))),
+              Setting(FEW_DEMO_SHARE, _SHARE, algos=("ac-gan-irl",), envs=("Walker2d-v5",)),
               Setting(FEW_DEMO_SHARE_LN, {**_SHARE, **_LN}, algos=("ac-gan-irl", "irl", "gan-irl")),
               Setting(FEW_DEMO_SUBSAMPLED_LN, {**_SHARE, **_LN, **_SUBSAMPLED}, algos=("ac-gan-irl", "irl", "gan-irl"),
-                      envs=("Hopper-v5", "Walker2d-v5"))),
+                      envs=_TWO_ENVS)),
     metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
     retrains=(Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",),
                       envs=("Hopper-v5", "Walker2d-v5"), settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
               Retrain(FEW_DEMO_BUDGET, seed=1, learner="generator", algos=("ac-gan-irl",),
                       envs=("Hopper-v5", "Walker2d-v5"), settings=(FEW_DEMO_SHARE_LN,), demo_share=0.5)),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
-                "20 transitions (DAC's protocol) on two; the recommended row from one episode with half of every "
-                "batch of its learners from that episode, with and without LayerNorm in their critics, and the IRL "
-                "and GAN-IRL rows with the share and LayerNorm in pi_k, from one episode and from the subsampled "
-                "four; 300,000 interactions per run; normalised returns, their interquartile mean over tasks with "
-                "stratified bootstrap intervals; the recommended row's reward from one episode, and the LayerNorm "
-                "setting's, retrained from scratch on Hopper-v5 and Walker2d-v5 by the env's expert recipe with half "
-                "of every batch from the episode, and the LayerNorm setting's by the run's own generator settings "
-                "with the same share.")
+                "20 transitions (DAC's protocol) on two; 300,000 interactions per run. The recommended setting (half "
+                "of every batch of both learners from the demonstrations, LayerNorm in their critics) runs "
+                "AC-GAN-IRL, GAN-IRL and IRL on every task and seed, from one episode and from the subsampled four. "
+                "The few-demo preset as it is runs AC-GAN-IRL and BC from one episode, and BC from the subsampled "
+                "four, on every task and seed; its other rows, and the share without LayerNorm, only where they "
+                "were measured before the LayerNorm setting replaced them. Normalised returns, their interquartile "
+                "mean over tasks with stratified bootstrap intervals; AC-GAN-IRL's reward from one episode, with "
+                "and without the recommended setting, retrained from scratch on Hopper-v5 and Walker2d-v5 by the "
+                "env's expert recipe with half of every batch from the episode, and the recommended setting's by the "
+                "run's own generator settings with the same share.")
 
 SUITES: dict[str, Suite] = {suite.name: suite for suite in (PAPER, LR, SMOKE, FEW_DEMO)}
 
@@ -286,7 +323,8 @@ def suite_from_dict(data: dict, where: str = "suite") -> Suite:
     per_env = _table(data.get("per_env", {}), "per_env", where)
     for env_id, overrides in per_env.items():
         _table(overrides, f"per_env.{env_id}", where)
-    settings = tuple(_setting(s, i, where) for i, s in enumerate(data.get("settings", [{"name": "default"}])))
+    settings = tuple(_setting(s, i, tuple(seeds), where)
+                     for i, s in enumerate(data.get("settings", [{"name": "default"}])))
     if len({s.name for s in settings}) != len(settings):
         raise UserError(f"{where}: setting names must be different")
     metric2_at = data.get("metric2_at", [0.25, 0.5, 1.0])
@@ -306,9 +344,7 @@ def suite_to_dict(suite: Suite) -> dict:
     return {"name": suite.name, "description": suite.description, "preset": suite.preset, "algos": list(suite.algos),
             "envs": list(suite.envs), "seeds": list(suite.seeds), "metric2_at": list(suite.metric2_at),
             "common": suite.common, "per_env": suite.per_env, "normalised": suite.normalised,
-            "settings": [{"name": s.name, "overrides": s.overrides, **({"algos": list(s.algos)} if s.algos else {}),
-                          **({"envs": list(s.envs)} if s.envs else {})}
-                         for s in suite.settings],
+            "settings": [_setting_to_dict(s) for s in suite.settings],
             **_retrains_to_dict(suite.retrains)}
 
 
@@ -339,17 +375,51 @@ def _table(value, key: str, where: str) -> dict:
     return value
 
 
-def _setting(value, index: int, where: str) -> Setting:
+CELL_KEYS = ("algos", "envs", "seeds")
+
+
+def _setting(value, index: int, suite_seeds: tuple[int, ...], where: str) -> Setting:
+    at = f"settings[{index}]"
     if not isinstance(value, dict) or not isinstance(value.get("name"), str):
-        raise UserError(f"{where}: settings[{index}] must be a table with a name")
-    unknown = set(value) - {"name", "overrides", "algos", "envs"}
+        raise UserError(f"{where}: {at} must be a table with a name")
+    unknown = set(value) - {"name", "overrides", "parts", *CELL_KEYS}
     if unknown:
-        raise UserError(f"{where}: settings[{index}] has unknown field(s) {', '.join(sorted(unknown))} "
-                        "(a setting has name, overrides, algos and envs)")
-    algos, envs = value.get("algos"), value.get("envs")
-    return Setting(value["name"], _table(value.get("overrides", {}), f"settings[{index}].overrides", where),
-                   None if algos is None else _names(algos, f"settings[{index}].algos", where),
-                   None if envs is None else _names(envs, f"settings[{index}].envs", where))
+        raise UserError(f"{where}: {at} has unknown field(s) {', '.join(sorted(unknown))} "
+                        "(a setting has name, overrides, algos, envs, seeds and parts)")
+    overrides = _table(value.get("overrides", {}), f"{at}.overrides", where)
+    if "parts" not in value:
+        own = {key: value[key] for key in CELL_KEYS if key in value}
+        return Setting(value["name"], overrides, **vars(_cells(own, at, suite_seeds, where)))
+    parts = value["parts"]
+    if set(value) & set(CELL_KEYS) or not isinstance(parts, list) or not parts:
+        raise UserError(f"{where}: {at}.parts must be a non-empty list of tables of algos, envs and seeds, in place "
+                        "of the setting's own")
+    return Setting(value["name"], overrides,
+                   parts=tuple(_cells(part, f"{at}.parts[{i}]", suite_seeds, where) for i, part in enumerate(parts)))
+
+
+def _cells(value, at: str, suite_seeds: tuple[int, ...], where: str) -> Cells:
+    if not isinstance(value, dict) or set(value) - set(CELL_KEYS):
+        raise UserError(f"{where}: {at} must be a table of algos, envs and seeds")
+    algos, envs, seeds = (value.get(key) for key in CELL_KEYS)
+    if seeds is not None:
+        if not isinstance(seeds, list) or not seeds or not all(type(x) is int for x in seeds):
+            raise UserError(f"{where}: {at}.seeds must be a non-empty list of integers")
+        if set(seeds) - set(suite_seeds):
+            raise UserError(f"{where}: {at}.seeds has {', '.join(map(str, sorted(set(seeds) - set(suite_seeds))))}, "
+                            f"not among the suite's seeds {', '.join(map(str, suite_seeds))}")
+    return Cells(None if algos is None else _names(algos, f"{at}.algos", where),
+                 None if envs is None else _names(envs, f"{at}.envs", where),
+                 None if seeds is None else tuple(seeds))
+
+
+def _cells_to_dict(cells: Cells | Setting) -> dict:
+    return {key: list(getattr(cells, key)) for key in CELL_KEYS if getattr(cells, key)}
+
+
+def _setting_to_dict(setting: Setting) -> dict:
+    parts = {"parts": [_cells_to_dict(p) for p in setting.parts]} if setting.parts else {}
+    return {"name": setting.name, "overrides": setting.overrides, **_cells_to_dict(setting), **parts}
 
 
 def _retrains(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], settings: tuple[Setting, ...],
