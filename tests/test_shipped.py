@@ -78,3 +78,25 @@ def test_a_resumed_expert_run_does_not_ship_a_level_it_shipped_before(tmp_path):
     assert train_expert(max_steps=5_000, resume=True, **common) == []  # nothing left to capture: no training
     assert (data / "demos" / "manifest.json").read_bytes() == shipped_bytes
     assert len((run / "metrics.csv").read_text().splitlines()) == 1 + 1
+
+
+def test_the_manifest_writes_the_rule_by_which_a_run_draws_its_demonstrations():
+    """``draw`` in the manifest is the rule :func:`demo_split` follows: the first n of split.train, offsets from
+    default_rng([seed, 20]), R_expert over all of split.train."""
+    from acganirl.pipeline_config import demo_split
+    from acganirl.presets import preset_config
+    from acganirl.shipped_data import DRAW_RULE
+
+    assert MANIFEST["draw"] == DRAW_RULE
+    entry = MANIFEST["sets"]["Hopper-v5-strong"]
+    config = preset_config("few-demo", algo="irl", env_id="Hopper-v5", seed=3, demo_set="Hopper-v5-strong", n_demos=4,
+                           demo_subsample=20)
+    used, _, split = demo_split(config)
+    assert split["train"] == entry["split"]["train"][:4]
+    offsets = np.random.default_rng([3, 20]).integers(0, 20, size=4)
+    assert split["subsample_offsets"] == offsets.tolist()
+    train, _, _ = shipped("Hopper-v5-strong")
+    for e, offset in enumerate(offsets):
+        first = train.episode_starts[e] + offset
+        np.testing.assert_array_equal(used.obs[used.episode_starts[e]], train.obs[first])
+    assert split["split_mean_return"] == pytest.approx(train.returns.mean())

@@ -52,6 +52,14 @@ DEFAULT_SCENE_FILE: Path = DEFAULT_DATA_DIR / "forecast" / "highway-env.npz"
 """The embedded highway-env scene file of the forecasting experiment."""
 
 
+DRAW_RULE = ("A run with n_demos = n is given the first n episodes of its set's split.train, in the order listed; "
+             "split.heldout is never given to a run. With demo_subsample = k > 1 the e-th of them keeps transitions "
+             "o, o + k, o + 2k, ... with o = numpy.random.default_rng([seed, 20]).integers(0, k, size=n)[e] and "
+             "seed the run's. R_expert, the level a run is normalised by, is the mean return of all of split.train.")
+"""How a run draws its demonstrations from a shipped set (:func:`acganirl.pipeline_config.demo_split`), written in
+the manifest as ``draw``."""
+
+
 def manifest_path(data_dir: str | os.PathLike = DEFAULT_DATA_DIR) -> Path:
     """The demonstration manifest of a data folder."""
     return Path(data_dir) / "demos" / "manifest.json"
@@ -82,7 +90,7 @@ def update_manifest(path: str | os.PathLike, entry: dict) -> None:
         manifest = read_manifest(path) if path.exists() else {"sets": {}}
         manifest["sets"][entry["name"]] = entry
         manifest["sets"] = dict(sorted(manifest["sets"].items()))
-        write_json(path, manifest)
+        write_json(path, {**manifest, "draw": DRAW_RULE})
 
 
 def update_manifest_table(path: str | os.PathLike, table: str, key: str, record: dict) -> None:
@@ -93,7 +101,7 @@ def update_manifest_table(path: str | os.PathLike, table: str, key: str, record:
         fcntl.flock(lock, fcntl.LOCK_EX)
         manifest = read_manifest(path) if path.exists() else {"sets": {}}
         manifest[table] = dict(sorted({**manifest.get(table, {}), key: record}.items()))
-        write_json(path, manifest)
+        write_json(path, {**manifest, "draw": DRAW_RULE})
 
 
 def shipped(name: str, data_dir: str | os.PathLike = DEFAULT_DATA_DIR) -> tuple[Demonstrations, Demonstrations, dict]:
