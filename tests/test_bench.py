@@ -498,12 +498,14 @@ def test_a_setting_in_parts_runs_the_cells_of_each_part_and_no_other():
 
 
 @pytest.mark.parametrize("setting, message", [
-    ({"name": "s", "seeds": [3]}, r"settings\[0\].seeds has 3, not among the suite's seeds 0, 1"),
+    ({"name": "s", "seeds": [3]}, r"settings\[0\] makes no run: none of the suite's algos, envs and seeds \(bc; Hopper-v5; 0, 1\)"),
+    ({"name": "s", "envs": ["Hoper-v5"]}, r"settings\[0\] makes no run"),
     ({"name": "s", "seeds": "0"}, r"settings\[0\].seeds must be a non-empty list of integers"),
-    ({"name": "s", "algos": ["bc"], "parts": [{"seeds": [0]}]}, r"settings\[0\].parts must be a non-empty list"),
+    ({"name": "s", "algos": ["bc", "gail"]}, r"settings\[0\].algos: 'gail' is not one of the algos \(ac-gan-irl, "),
+    ({"name": "s", "algos": ["bc"], "parts": [{"seeds": [0]}]}, r"settings\[0\] gives parts and its own algos: give one"),
     ({"name": "s", "parts": []}, r"settings\[0\].parts must be a non-empty list"),
     ({"name": "s", "parts": [{"seed": [0]}]}, r"settings\[0\].parts\[0\] must be a table of algos, envs and seeds"),
-    ({"name": "s", "parts": [{"envs": ["Hopper-v5"], "seeds": [5]}]}, r"settings\[0\].parts\[0\].seeds has 5"),
+    ({"name": "s", "parts": [{"seeds": [0]}, {"envs": ["Hopper-v5"], "seeds": [5]}]}, r"settings\[0\].parts\[1\] makes no run"),
 ])
 def test_bad_setting_cells_are_one_line(setting, message):
     with pytest.raises(UserError, match=message):

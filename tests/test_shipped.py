@@ -100,3 +100,15 @@ def test_the_manifest_writes_the_rule_by_which_a_run_draws_its_demonstrations():
         first = train.episode_starts[e] + offset
         np.testing.assert_array_equal(used.obs[used.episode_starts[e]], train.obs[first])
     assert split["split_mean_return"] == pytest.approx(train.returns.mean())
+
+
+def test_every_manifest_write_carries_the_draw_rule(tmp_path):
+    from acganirl.shipped_data import DRAW_RULE, read_manifest, update_manifest, update_manifest_table
+
+    path = tmp_path / "demos" / "manifest.json"
+    update_manifest_table(path, "random_policy", "Hopper-v5", {"mean": 17.6})
+    assert read_manifest(path)["draw"] == DRAW_RULE
+    path.write_text(json.dumps({"sets": {}}))  # a manifest of before the rule
+    update_manifest(path, {"name": "X-v0", "env_id": "X-v0"})
+    manifest = read_manifest(path)
+    assert manifest["draw"] == DRAW_RULE and manifest["sets"]["X-v0"]["env_id"] == "X-v0"

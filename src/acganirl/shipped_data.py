@@ -81,6 +81,11 @@ def read_manifest(path: str | os.PathLike = manifest_path(DEFAULT_DATA_DIR)) -> 
         raise UserError(f"demonstration manifest {path} is not valid JSON ({exc})") from None
 
 
+def _write_manifest(path: Path, manifest: dict) -> None:
+    """Write a manifest, with the rule by which runs draw from its sets (``draw``, :data:`DRAW_RULE`)."""
+    write_json(path, {**manifest, "draw": DRAW_RULE})
+
+
 def update_manifest(path: str | os.PathLike, entry: dict) -> None:
     """Add or replace one entry; a lock file keeps concurrent expert runs from losing each other's entries."""
     path = Path(path)
@@ -90,7 +95,7 @@ def update_manifest(path: str | os.PathLike, entry: dict) -> None:
         manifest = read_manifest(path) if path.exists() else {"sets": {}}
         manifest["sets"][entry["name"]] = entry
         manifest["sets"] = dict(sorted(manifest["sets"].items()))
-        write_json(path, {**manifest, "draw": DRAW_RULE})
+        _write_manifest(path, manifest)
 
 
 def update_manifest_table(path: str | os.PathLike, table: str, key: str, record: dict) -> None:
@@ -101,7 +106,7 @@ def update_manifest_table(path: str | os.PathLike, table: str, key: str, record:
         fcntl.flock(lock, fcntl.LOCK_EX)
         manifest = read_manifest(path) if path.exists() else {"sets": {}}
         manifest[table] = dict(sorted({**manifest.get(table, {}), key: record}.items()))
-        write_json(path, {**manifest, "draw": DRAW_RULE})
+        _write_manifest(path, manifest)
 
 
 def shipped(name: str, data_dir: str | os.PathLike = DEFAULT_DATA_DIR) -> tuple[Demonstrations, Demonstrations, dict]:

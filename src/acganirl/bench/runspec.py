@@ -61,7 +61,7 @@ def expand(suite: Suite) -> list[RunSpec]:
                         raise UserError(f"{where}: {exc}") from None
                     specs.append(RunSpec(algo, env_id, seed, setting.name, config, config_key(config)))
     if not specs:
-        raise UserError(f"suite {suite.name} has no runs (check the settings' algos)")
+        raise UserError(f"suite {suite.name} has no runs (check the settings' algos, envs, seeds and parts)")
     return specs
 
 

@@ -93,8 +93,13 @@ class Setting:
         if self.parts and (self.algos, self.envs, self.seeds) != (None, None, None):
             raise ValueError(f"setting {self.name!r}: give parts or algos, envs and seeds, not both")
 
+    @property
+    def cells(self) -> tuple[Cells, ...]:
+        """The setting's cells: its parts, or the one group its own filters make."""
+        return self.parts or (Cells(self.algos, self.envs, self.seeds),)
+
     def applies_to(self, algo: str, env_id: str | None = None, seed: int | None = None) -> bool:
-        return any(cells.hold(algo, env_id, seed) for cells in self.parts or (Cells(self.algos, self.envs, self.seeds),))
+        return any(cells.hold(algo, env_id, seed) for cells in self.cells)
 
 
 @dataclass(frozen=True)
@@ -236,7 +241,7 @@ _SHARE = {"n_demos": 1, "generator.demo_share": 0.5, "policy.demo_share": 0.5}
 _LN = {"generator.agent.critic_layer_norm": True, "policy.agent.critic_layer_norm": True}
 _SUBSAMPLED = {"n_demos": 4, "demo_subsample": 20}
 _TWO_ENVS = ("Hopper-v5", "Walker2d-v5")
-"""The subsampled protocol's envs."""
+"""The subsampled protocol's envs, and the retrains' (the issue's item 4)."""
 FEW_DEMO = Suite(
     name="few-demo", preset="few-demo", algos=ALGOS, envs=FEW_DEMO_ENVS, seeds=(0, 1, 2),
     per_env={env_id: {"demo_set": f"{env_id}-strong"} for env_id in FEW_DEMO_ENVS},
@@ -254,9 +259,9 @@ FEW_DEMO = Suite(
                       envs=_TWO_ENVS)),
     metric2_at=(1 / 3, 2 / 3, 1.0), normalised=True,
     retrains=(Retrain(FEW_DEMO_BUDGET, seed=1, learner="expert", algos=("ac-gan-irl",),
-                      envs=("Hopper-v5", "Walker2d-v5"), settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
+                      envs=_TWO_ENVS, settings=("1 episode", FEW_DEMO_SHARE_LN), demo_share=0.5),
               Retrain(FEW_DEMO_BUDGET, seed=1, learner="generator", algos=("ac-gan-irl",),
-                      envs=("Hopper-v5", "Walker2d-v5"), settings=(FEW_DEMO_SHARE_LN,), demo_share=0.5)),
+                      envs=_TWO_ENVS, settings=(FEW_DEMO_SHARE_LN,), demo_share=0.5)),
     description="One whole demonstration episode of a strong expert on four tasks, and four episodes subsampled 1 in "
                 "20 transitions (DAC's protocol) on two; 300,000 interactions per run. The recommended setting (half "
                 "of every batch of both learners from the demonstrations, LayerNorm in their critics) runs "
@@ -323,8 +328,8 @@ def suite_from_dict(data: dict, where: str = "suite") -> Suite:
     per_env = _table(data.get("per_env", {}), "per_env", where)
     for env_id, overrides in per_env.items():
         _table(overrides, f"per_env.{env_id}", where)
-    settings = tuple(_setting(s, i, tuple(seeds), where)
-                     for i, s in enumerate(data.get("settings", [{"name": "default"}])))
+    grid = {"algos": algos, "envs": envs, "seeds": tuple(seeds)}
+    settings = tuple(_setting(s, i, grid, where) for i, s in enumerate(data.get("settings", [{"name": "default"}])))
     if len({s.name for s in settings}) != len(settings):
         raise UserError(f"{where}: setting names must be different")
     metric2_at = data.get("metric2_at", [0.25, 0.5, 1.0])
@@ -378,7 +383,9 @@ def _table(value, key: str, where: str) -> dict:
 CELL_KEYS = ("algos", "envs", "seeds")
 
 
-def _setting(value, index: int, suite_seeds: tuple[int, ...], where: str) -> Setting:
+def _setting(value, index: int, grid: dict[str, tuple], where: str) -> Setting:
+    """``settings[index]``. Its cells may name algorithms, envs and seeds beyond the suite's ``grid`` (a setting copied
+    from a larger suite), but each group of them must make at least one of the suite's runs."""
     at = f"settings[{index}]"
     if not isinstance(value, dict) or not isinstance(value.get("name"), str):
         raise UserError(f"{where}: {at} must be a table with a name")
@@ -389,37 +396,35 @@ def _setting(value, index: int, suite_seeds: tuple[int, ...], where: str) -> Set
     overrides = _table(value.get("overrides", {}), f"{at}.overrides", where)
     if "parts" not in value:
         own = {key: value[key] for key in CELL_KEYS if key in value}
-        return Setting(value["name"], overrides, **vars(_cells(own, at, suite_seeds, where)))
+        return Setting(value["name"], overrides, **vars(_cells(own, at, grid, where)))
+    if set(value) & set(CELL_KEYS):
+        raise UserError(f"{where}: {at} gives parts and its own {', '.join(k for k in CELL_KEYS if k in value)}: "
+                        "give one or the other")
     parts = value["parts"]
-    if set(value) & set(CELL_KEYS) or not isinstance(parts, list) or not parts:
-        raise UserError(f"{where}: {at}.parts must be a non-empty list of tables of algos, envs and seeds, in place "
-                        "of the setting's own")
+    if not isinstance(parts, list) or not parts:
+        raise UserError(f"{where}: {at}.parts must be a non-empty list of tables of algos, envs and seeds")
     return Setting(value["name"], overrides,
-                   parts=tuple(_cells(part, f"{at}.parts[{i}]", suite_seeds, where) for i, part in enumerate(parts)))
+                   parts=tuple(_cells(part, f"{at}.parts[{i}]", grid, where) for i, part in enumerate(parts)))
 
 
-def _cells(value, at: str, suite_seeds: tuple[int, ...], where: str) -> Cells:
+def _cells(value, at: str, grid: dict[str, tuple], where: str) -> Cells:
     if not isinstance(value, dict) or set(value) - set(CELL_KEYS):
         raise UserError(f"{where}: {at} must be a table of algos, envs and seeds")
-    algos, envs, seeds = (value.get(key) for key in CELL_KEYS)
-    if seeds is not None:
-        if not isinstance(seeds, list) or not seeds or not all(type(x) is int for x in seeds):
-            raise UserError(f"{where}: {at}.seeds must be a non-empty list of integers")
-        if set(seeds) - set(suite_seeds):
-            raise UserError(f"{where}: {at}.seeds has {', '.join(map(str, sorted(set(seeds) - set(suite_seeds))))}, "
-                            f"not among the suite's seeds {', '.join(map(str, suite_seeds))}")
-    return Cells(None if algos is None else _names(algos, f"{at}.algos", where),
-                 None if envs is None else _names(envs, f"{at}.envs", where),
-                 None if seeds is None else tuple(seeds))
-
-
-def _cells_to_dict(cells: Cells | Setting) -> dict:
-    return {key: list(getattr(cells, key)) for key in CELL_KEYS if getattr(cells, key)}
+    cells = Cells(_subset(value, "algos", ALGOS, at, where, of="the"), _subset(value, "envs", None, at, where),
+                  _subset(value, "seeds", None, at, where))
+    if not any(cells.hold(algo, env_id, seed) for algo in grid["algos"] for env_id in grid["envs"]
+               for seed in grid["seeds"]):
+        raise UserError(f"{where}: {at} makes no run: none of the suite's algos, envs and seeds "
+                        f"({', '.join(grid['algos'])}; {', '.join(grid['envs'])}; {', '.join(map(str, grid['seeds']))})")
+    return cells
 
 
 def _setting_to_dict(setting: Setting) -> dict:
-    parts = {"parts": [_cells_to_dict(p) for p in setting.parts]} if setting.parts else {}
-    return {"name": setting.name, "overrides": setting.overrides, **_cells_to_dict(setting), **parts}
+    def filters(cells: Cells) -> dict:
+        return {key: list(getattr(cells, key)) for key in CELL_KEYS if getattr(cells, key) is not None}
+
+    cells = {"parts": [filters(p) for p in setting.parts]} if setting.parts else filters(setting.cells[0])
+    return {"name": setting.name, "overrides": setting.overrides, **cells}
 
 
 def _retrains(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], settings: tuple[Setting, ...],
@@ -462,25 +467,26 @@ def _retrain(value, suite_algos: tuple[str, ...], suite_envs: tuple[str, ...], s
     share = value.get("demo_share", 0.0)
     if type(share) not in (int, float) or not 0 <= share < 1:
         raise UserError(f"{where}: retrain.demo_share must be a number in [0, 1), got {share!r}")
-    algos = _retrain_names(value, "algos", suite_algos, where)
+    algos = _subset(value, "algos", suite_algos, "retrain", where)
     for algo in algos or ():
         if algo not in IRL_ALGOS:
             raise UserError(f"{where}: retrain.algos: {algo} learns no reward to retrain; choose from "
                             f"{', '.join(a for a in IRL_ALGOS if a in suite_algos)}")
-    return Retrain(steps, seed, learner, algos, _retrain_names(value, "envs", suite_envs, where),
-                   _retrain_names(value, "settings", tuple(s.name for s in settings), where), float(share))
+    return Retrain(steps, seed, learner, algos, _subset(value, "envs", suite_envs, "retrain", where),
+                   _subset(value, "settings", tuple(s.name for s in settings), "retrain", where), float(share))
 
 
-def _retrain_names(value: dict, key: str, known: tuple[str, ...], where: str) -> tuple[str, ...] | None:
-    """``retrain.<key>``: None, or names of the suite's ``known`` algos, envs or settings."""
+def _subset(value: dict, key: str, known: tuple | None, at: str, where: str, of: str = "the suite's") -> tuple | None:
+    """``<at>.<key>``: None, or a non-empty list of algos, envs, seeds or settings, each of ``known`` if given."""
     if value.get(key) is None:
         return None
-    names = _names(value[key], f"retrain.{key}", where)
+    names, kind = value[key], (int if key == "seeds" else str)
+    if not isinstance(names, list) or not names or not all(type(name) is kind for name in names):
+        raise UserError(f"{where}: {at}.{key} must be a non-empty list of {'integers' if kind is int else 'strings'}")
     for name in names:
-        if name not in known:
-            raise UserError(f"{where}: retrain.{key}: {name!r} is not one of the suite's {key} "
-                            f"({', '.join(known)})")
-    return names
+        if known is not None and name not in known:
+            raise UserError(f"{where}: {at}.{key}: {name!r} is not one of {of} {key} ({', '.join(map(str, known))})")
+    return tuple(names)
 
 
 def _flag(value, key: str, where: str) -> bool:
