@@ -13,7 +13,9 @@
 # (JAX_PLATFORMS=cpu), the batch scaling on the GPU; the whole learner (env steps on the host, updates on the
 # GPU); seeds vmapped in one process; and the learning test on InvertedPendulum-v5 on the GPU. A step that fails
 # is reported and the next one runs; the exit code is the number of failed steps (99: the wheels did not install).
-# The limits, the install's included, add up to 580 s: call it with a timeout of 600 s.
+# The limits, the install's included, add up to 580 s: call it with a timeout of 600 s. They are sized for the GPU
+# machine: on the 2-core development machine (PY=.venv/bin/python, no .whl/) the versions step passes and every
+# other step runs past its limit, which the script then counts as failed.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-python3}
