@@ -480,13 +480,16 @@ def _subset(value: dict, key: str, known: tuple | None, at: str, where: str, of:
     """``<at>.<key>``: None, or a non-empty list of algos, envs, seeds or settings, each of ``known`` if given."""
     if value.get(key) is None:
         return None
-    names, kind = value[key], (int if key == "seeds" else str)
-    if not isinstance(names, list) or not names or not all(type(name) is kind for name in names):
-        raise UserError(f"{where}: {at}.{key} must be a non-empty list of {'integers' if kind is int else 'strings'}")
+    if key != "seeds":
+        names = _names(value[key], f"{at}.{key}", where)
+    elif isinstance(value[key], list) and value[key] and all(type(seed) is int for seed in value[key]):
+        names = tuple(value[key])
+    else:
+        raise UserError(f"{where}: {at}.seeds must be a non-empty list of integers")
     for name in names:
         if known is not None and name not in known:
             raise UserError(f"{where}: {at}.{key}: {name!r} is not one of {of} {key} ({', '.join(map(str, known))})")
-    return tuple(names)
+    return names
 
 
 def _flag(value, key: str, where: str) -> bool:
