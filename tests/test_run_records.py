@@ -76,3 +76,14 @@ def test_the_public_imports_still_name_the_config():
     from acganirl.pipeline_config import PipelineConfig as Config
 
     assert PipelineConfig is FromPipeline is Config and run_pipeline is run_from_pipeline
+
+
+def test_provenance_names_the_machine_a_run_is_timed_on(monkeypatch):
+    from acganirl import rundir
+
+    machine = rundir.provenance()["machine"]
+    assert isinstance(machine["cpu"], str) and machine["cpu"]
+    assert 1 <= machine["cores_usable"] <= machine["cores"]
+    assert machine["load_average_1min"] is None or machine["load_average_1min"] >= 0
+    monkeypatch.setattr(rundir, "Path", lambda _: Path("/nonexistent/cpuinfo"))
+    assert rundir.cpu_model()  # without /proc/cpuinfo it falls back to what platform says

@@ -4,7 +4,7 @@
 
     RUN_DIR/
       config.json        the resolved config
-      provenance.json    package versions, git commit, command line, start time
+      provenance.json    package versions, git commit, command line, start time, CPU and load
       metrics.csv        one row per evaluation: interactions, returns, losses, steps/s
       episodes.csv       one row per training episode: interactions, return, length
       tb/                TensorBoard events
@@ -54,6 +54,26 @@ def git_commit() -> str | None:
         return None
 
 
+def cpu_model() -> str:
+    """The CPU's model name from ``/proc/cpuinfo`` (Linux), else what :mod:`platform` says."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine() -> dict:
+    """What a run's wall clock was measured on: the CPU, its cores, the cores this process may use, and the
+    1-minute load average at the start (``None`` where the OS has none), since seconds are comparable only
+    between runs of one machine at one load."""
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None
+    return {"cpu": cpu_model(), "cores": os.cpu_count(), "cores_usable": usable, "load_average_1min": load}
+
+
 def provenance() -> dict:
     return {
         "versions": package_versions(),
@@ -61,6 +81,7 @@ def provenance() -> dict:
         "command": " ".join(sys.argv),
         "started": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         "host": platform.node(),
+        "machine": machine(),
     }
 
 
