@@ -51,8 +51,9 @@ def compute_dtype(steps: int = 100) -> dict:
         big = jnp.ones((2048, 2048), dtype)
         small = jnp.ones((256, 256), dtype)
         chain = jax.jit(lambda a: jax.lax.fori_loop(0, 100, lambda i, h: jnp.tanh(h @ a), a))
-        results[f"matmul_2048_gflops_{name}"] = 2 * 2048**3 / seconds_per_call(jax.jit(lambda a: a @ a), big, calls=10) / 1e9
-        results[f"matmul_256_chained_gflops_{name}"] = 100 * 2 * 256**3 / seconds_per_call(chain, small, calls=20) / 1e9
+        square = jax.jit(lambda a: a @ a)
+        results[f"matmul_2048_gflops_{name}"] = 2 * 2048**3 / seconds_per_call(square, big, calls=10) / 1e9
+        results[f"matmul_256_chained_gflops_{name}"] = 200 * 256**3 / seconds_per_call(chain, small, calls=20) / 1e9
 
         class MLP(nn.Module):
             @nn.compact
@@ -73,7 +74,8 @@ def compute_dtype(steps: int = 100) -> dict:
             return (optax.apply_updates(params, updates), opt), None
 
         update = jax.jit(lambda p, o: jax.lax.scan(step, (p, o), (inputs, targets))[0])
-        results[f"mlp_update_ms_per_step_{name}"] = 1e3 * seconds_per_call(update, params, tx.init(params), calls=10) / steps
+        seconds = seconds_per_call(update, params, tx.init(params), calls=10)
+        results[f"mlp_update_ms_per_step_{name}"] = 1e3 * seconds / steps
     return results
 
 
@@ -81,9 +83,11 @@ def flattened_adam(rounds: int, steps: int = 1000) -> dict:
     obs_dim, act_dim = 11, 3
     low, high = -np.ones(act_dim, np.float32), np.ones(act_dim, np.float32)
     results = {}
-    for label, cfg in (("ddpg", AgentConfig(td3=False)), ("td3_layer_norm", AgentConfig(td3=True, critic_layer_norm=True))):
+    configs = {"ddpg": AgentConfig(td3=False), "td3_layer_norm": AgentConfig(td3=True, critic_layer_norm=True)}
+    for label, cfg in configs.items():
         plain, flat = DDPG(cfg, obs_dim, low, high), DDPG(cfg, obs_dim, low, high)
-        flat.actor_tx, flat.critic_tx = optax.flatten(optax.adam(cfg.actor_lr)), optax.flatten(optax.adam(cfg.critic_lr))
+        flat.actor_tx = optax.flatten(optax.adam(cfg.actor_lr))
+        flat.critic_tx = optax.flatten(optax.adam(cfg.critic_lr))
         batch = random_batch(plain, steps, obs_dim, act_dim, np.random.default_rng(0))
         first, rates = alternating_rates({"per_leaf": plain, "flattened": flat}, batch, steps, obs_dim, rounds)
         results[label] = {"rates": rates, "first_call_metrics": first}
@@ -94,8 +98,9 @@ def penalty_forms(steps: int = 100, batch: int = 256) -> dict:
     net, obs_dim, act_dim = Discriminator((256, 256)), 11, 3
     params = net.init(jax.random.key(0), jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim)))
     keys = jax.random.split(jax.random.key(2), 4)
-    expert = {"obs": jax.random.normal(keys[0], (batch, obs_dim)), "actions": jax.random.normal(keys[1], (batch, act_dim))}
-    generated = {"obs": jax.random.normal(keys[2], (batch, obs_dim)), "actions": jax.random.normal(keys[3], (batch, act_dim))}
+    pairs = lambda k_obs, k_act: {"obs": jax.random.normal(k_obs, (batch, obs_dim)),  # noqa: E731
+                                  "actions": jax.random.normal(k_act, (batch, act_dim))}
+    expert, generated = pairs(keys[0], keys[1]), pairs(keys[2], keys[3])
 
     def summed_form(logit_fn, expert, generated, key):
         eps = jax.random.uniform(key, expert["obs"].shape[:-1] + (1,))
