@@ -33,6 +33,7 @@ import numpy as np
 
 from acganirl.grid import (ExpertConfig, MaxEntGridConfig, RewardMapConfig, cell_features, expert_trajectories,
                            generate_reward_map, make_grid_mdp, make_maxent_trainer, maxent_gradient)
+from acganirl.rundir import cpu_model
 
 
 def dense_transitions(next_state: np.ndarray) -> np.ndarray:
@@ -83,16 +84,6 @@ def time_jax(trainer, states, repeats: int) -> dict:
         jax.block_until_ready(compiled(states))
         runs.append(time.perf_counter() - start)
     return {"compile_s": compile_s, "run_s_median": statistics.median(runs), "run_s_all": runs}
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
 
 
 def main() -> None:
