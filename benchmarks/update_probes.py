@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import flax.linen as nn
@@ -28,7 +27,7 @@ import numpy as np
 import optax
 
 sys.path.insert(0, str(Path(__file__).parent))
-from throughput import alternating_rates, random_batch, report  # noqa: E402
+from throughput import alternating_rates, best_of, random_batch, report  # noqa: E402
 
 from acganirl.adversarial.discriminator import Discriminator, gradient_penalty  # noqa: E402
 from acganirl.config import AgentConfig  # noqa: E402
@@ -36,12 +35,9 @@ from acganirl.rl.ddpg import DDPG  # noqa: E402
 
 
 def seconds_per_call(fn, *args, calls: int) -> float:
+    """The best of ``calls`` timed calls of the jitted ``fn`` after one that compiles it."""
     jax.block_until_ready(fn(*args))
-    start = time.perf_counter()
-    for _ in range(calls):
-        out = fn(*args)
-    jax.block_until_ready(out)
-    return (time.perf_counter() - start) / calls
+    return best_of(lambda: jax.block_until_ready(fn(*args)), calls)
 
 
 def compute_dtype(steps: int = 100) -> dict:
