@@ -82,6 +82,26 @@ def test_actor_loss_is_minus_mean_q_of_first_critic():
     np.testing.assert_allclose(float(loss), expected, rtol=1e-5)
 
 
+def test_actor_cloning_term_is_q_filtered_on_the_demonstration_rows():
+    cfg = AgentConfig(hidden=(4, 4), td3=True, bc_weight=0.4)
+    agent = DDPG(cfg, obs_dim=2, low=-2 * np.ones(2), high=2 * np.ones(2), demo_rows=4)
+    state = agent.init(jax.random.key(3))
+    rng = np.random.default_rng(1)
+    obs = rng.normal(size=(7, 2)).astype(np.float32)
+    actions = rng.uniform(-2, 2, (7, 2)).astype(np.float32)
+    loss = agent.actor_loss(state.actor_params, state.critic_params, {"obs": obs, "actions": actions},
+                            (np.zeros(2, np.float32), np.ones(2, np.float32)))
+
+    critic, o = jax.device_get(state.critic_params), obs.astype(np.float64)
+    a = 2 * np.tanh(_numpy_mlp(jax.device_get(state.actor_params), o))
+    q = _critic_np(critic, 0, o, a)
+    better = _critic_np(critic, 0, o[:4], actions[:4].astype(np.float64)) > q[:4]
+    assert 0 < better.sum() < 4  # the filter keeps some demonstration rows and drops others
+    error = (((a[:4] - actions[:4]) / 2) ** 2).mean(axis=1)
+    expected = -q.mean() + 0.4 * np.abs(q).mean() * np.mean(better * error)
+    np.testing.assert_allclose(float(loss), expected, rtol=1e-5)
+
+
 def test_actor_output_stays_in_action_bounds():
     low, high = np.array([-3.0, 0.0]), np.array([3.0, 0.5])
     agent = DDPG(AgentConfig(hidden=(8,)), obs_dim=2, low=low, high=high)

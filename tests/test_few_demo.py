@@ -11,7 +11,7 @@ import pytest
 from acganirl.bench.runspec import expand
 from acganirl.bench.suites import (FEW_DEMO, FEW_DEMO_ENVS, FEW_DEMO_SHARE, FEW_DEMO_SHARE_LN, FEW_DEMO_SUBSAMPLED_LN, SUITES,
                                    Setting, suite_from_dict, suite_to_dict)
-from acganirl.config import MaxEntConfig, TrainConfig
+from acganirl.config import AgentConfig, MaxEntConfig, TrainConfig
 from acganirl.demos import from_episodes
 from acganirl.errors import UserError
 from acganirl.experts import ExpertLevel
@@ -72,6 +72,10 @@ def test_a_wrong_demo_set_is_one_line(changes, message):
     ({"maxent": MaxEntConfig(ensemble=0)}, "maxent.ensemble is a number of r_phi networks: at least 1, got 0"),
     ({"policy": TrainConfig(demo_share=1.0)}, r"^policy.demo_share must be in \[0, 1\), got 1.0$"),
     ({"generator": TrainConfig(demo_share=0.001)}, "^generator.demo_share 0.001 of a batch of 256 is 0 demonstration pairs"),
+    ({"policy": TrainConfig(agent=AgentConfig(bc_weight=0.4))},
+     r"^policy.agent.bc_weight 0.4 clones the batch's demonstration rows: set demo_share > 0$"),
+    ({"policy": TrainConfig(demo_share=0.5, agent=AgentConfig(bc_weight=float("nan")))},
+     "^policy.agent.bc_weight must be non-negative, got nan$"),
 ])
 def test_bad_few_demo_settings_are_one_line(changes, message):
     with pytest.raises(UserError, match=message):

@@ -154,7 +154,7 @@ def test_a_demo_share_fills_that_part_of_every_batch_with_demonstration_transiti
     for _ in range(30):
         learner.step()
     batch = learner.sample_batch(100)
-    assert batch["obs"].shape == (100, 1, 16, 3)
+    assert batch["obs"].shape == (100, 1, 16, 3) and learner.agent.demo_rows == 4  # the rows bc_weight clones
     assert np.all(batch["obs"][:, :, :4] == 7.0) and np.all(batch["next_obs"][:, :, :4] == 8.0)
     assert np.all(batch["actions"][:, :, :4] == 0.5) and np.all(np.abs(batch["obs"][:, :, 4:, 0]) <= 1.0)  # cos(theta)
     assert len(np.unique(batch["rewards"][:, :, :4])) > 10  # sampled across the demonstrations, not one of them

@@ -41,6 +41,13 @@ class AgentConfig:
     critic_layer_norm: bool = False
     """LayerNorm in each hidden layer of the critic (Ball et al. 2023, RLPD): it bounds Q on actions that no
     transition of the batch took, the overestimation that a batch of demonstration transitions invites."""
+    bc_weight: float = 0.0
+    """Weight of a Q-filtered behaviour-cloning term in the actor's loss (eq. 13), over the demonstration rows
+    of every batch (``TrainConfig.demo_share``): bc_weight * mean|Q| * mean_d 1[Q_1(s_d, a_d) > Q_1(s_d,
+    mu(s_d))] * mean_j ((mu(s_d) - a_d)_j / half_range_j)^2. The filter (Nair et al. 2018) clones a demonstrated
+    action only where the critic values it above the actor's own, so the term fades where the actor does better;
+    the scale mean|Q| (held constant in the gradient) makes 0.4 TD3+BC's alpha = 2.5 (Fujimoto and Gu 2021).
+    0 turns it off and leaves the loss as eq. 13."""
     scan_unroll: int = 2
     """Scan steps unrolled per loop iteration of the jitted update (2 ran 15% faster than 1 on the 2-core development CPU; BENCHMARKS.md)."""
 
@@ -108,7 +115,7 @@ class TrainConfig:
     the rest from its replay; the agent's reward relabels both (a learned reward pays the demonstrations what it
     pays any pair), rounded to the nearest pair and leaving at least one of each kind. 0.5 is RLPD's symmetric
     sampling (Ball et al. 2023); 0 turns it off. The policy still acts only by itself: the demonstrations help it
-    find what the reward pays, they are not copied. In a pipeline run the demonstrations are the run's training
+    find what the reward pays, and are copied only through the actor's ``bc_weight``. In a pipeline run the demonstrations are the run's training
     transitions, paid by D in the generator phase (``generator.demo_share``) and by r_phi in the IRL phase
     (``policy.demo_share``); D and r_phi still train against the policy's own replay only. ``acganirl retrain
     --demo-share`` sets it for a retrain."""
@@ -131,9 +138,14 @@ def demo_pairs(config: TrainConfig) -> int:
 
 
 def demo_share_error(config: TrainConfig) -> str | None:
-    """Why ``config.demo_share`` cannot be used (a one-line message), or None."""
+    """Why ``config.demo_share`` (or the actor's ``bc_weight`` on its rows) cannot be used (a one-line message),
+    or None."""
     if not 0 <= config.demo_share < 1:  # NaN too
         return f"demo_share must be in [0, 1), got {config.demo_share}"
+    if not config.agent.bc_weight >= 0:  # NaN too
+        return f"agent.bc_weight must be non-negative, got {config.agent.bc_weight}"
+    if config.agent.bc_weight and not config.demo_share:
+        return f"agent.bc_weight {config.agent.bc_weight:g} clones the batch's demonstration rows: set demo_share > 0"
     pairs = demo_pairs(config)
     if config.demo_share and not 0 < pairs < config.agent.batch_size:
         return (f"demo_share {config.demo_share:g} of a batch of {config.agent.batch_size} is {pairs} "

@@ -68,8 +68,10 @@ class DDPG:
     >>> state, metrics = agent.update(state, batch, obs_stats)
     """
 
-    def __init__(self, config: AgentConfig, obs_dim: int, low, high, reward_fn: RewardFn | None = None):
+    def __init__(self, config: AgentConfig, obs_dim: int, low, high, reward_fn: RewardFn | None = None,
+                 demo_rows: int = 0):
         self.config = config
+        self.demo_rows = demo_rows  # the first rows of every batch are demonstrations (``bc_weight``'s term)
         self.obs_dim = obs_dim
         self.low = np.asarray(low, np.float32)
         self.high = np.asarray(high, np.float32)
@@ -122,10 +124,20 @@ class DDPG:
         return per_critic.sum(), {"critic_loss": per_critic.mean(), "q_mean": q.mean()}
 
     def actor_loss(self, actor_params, critic_params, batch, obs_stats):
-        """Eq. 13 as a loss: -mean_i Q_1(s_i, mu_theta(s_i)) (the first critic, as in TD3)."""
+        """Eq. 13 as a loss: -mean_i Q_1(s_i, mu_theta(s_i)) (the first critic, as in TD3), plus
+        ``AgentConfig.bc_weight``'s Q-filtered cloning term on the batch's first ``demo_rows`` rows."""
         obs = normalize(batch["obs"], obs_stats)
-        q = critic_members(self.critic, critic_params, obs, self.actor.apply(actor_params, obs), n=1)[0]
-        return -q.mean()
+        action = self.actor.apply(actor_params, obs)
+        q = critic_members(self.critic, critic_params, obs, action, n=1)[0]
+        loss = -q.mean()
+        if self.config.bc_weight and self.demo_rows:
+            k, demo_action = self.demo_rows, batch["actions"][: self.demo_rows]
+            demo_q = critic_members(self.critic, critic_params, obs[:k], demo_action, n=1)[0]
+            better = jax.lax.stop_gradient((demo_q > q[:k]).astype(q.dtype))
+            error = (((action[:k] - demo_action) / self.half_range) ** 2).mean(axis=-1)
+            scale = jax.lax.stop_gradient(jnp.abs(q).mean())
+            loss = loss + self.config.bc_weight * scale * (better * error).mean()
+        return loss
 
     # --- one scan step and the many-step update ---------------------------------------
     def _critic_step(self, state: ActorCriticState, batch, obs_stats):

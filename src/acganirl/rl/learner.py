@@ -157,7 +157,8 @@ class Learner:
             raise ValueError("pass either a fixed reward_fn or a reward_learner, not both")
         self.reward_learner = reward_learner
         self.agent = DDPG(config.agent, obs_dim, low, high,
-                          reward_fn=reward_learner.reward_fn if reward_learner is not None else reward_fn)
+                          reward_fn=reward_learner.reward_fn if reward_learner is not None else reward_fn,
+                          demo_rows=demo_pairs(config) if config.demo_share > 0 else 0)
         self.reward_params = reward_params
         self.on_evaluation = on_evaluation
         self.buffer = ReplayBuffer(min(config.buffer_size, config.total_steps), obs_dim, act_dim)
