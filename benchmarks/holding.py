@@ -25,6 +25,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from acganirl.tables import markdown_table  # noqa: E402
 
@@ -95,6 +96,7 @@ def main() -> None:
                 ax.plot(x, y, label=label)
         ax.axhline(expert[seed], color="k", lw=0.8, ls="--")
         ax.set(title=f"{args.env}, seed {seed}: pi_k", xlabel="interactions")
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
     axes[0][0].set_ylabel("normalised return" if args.random is not None else "evaluation return")
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()

@@ -6,7 +6,9 @@ jitted functions over it. ``update`` runs many gradient steps in one call with
 ``(n_actor_steps, actor_every, batch_size, ...)``: each scan step takes
 ``actor_every`` critic steps (eq. 12) then one actor step (eq. 13) and one soft
 update of both targets (eqs. 14-15). DDPG has ``actor_every = 1``; TD3 sets it
-to ``policy_delay`` and adds twin critics and target policy smoothing.
+to ``policy_delay`` and adds twin critics and target policy smoothing. With
+``AgentConfig.bc_weight`` the actor's loss adds a Q-filtered cloning term on the
+batch's first ``demo_rows`` rows, the demonstrations of ``TrainConfig.demo_share``.
 
 The reward in eq. 11 is either the stored environment reward or, when the
 agent is built with a ``reward_fn``, a learned reward evaluated on the batch at
