@@ -67,7 +67,8 @@ def main() -> None:
     p.add_argument("--env", required=True)
     p.add_argument("--set", action="append", required=True, metavar="LABEL=STORE")
     p.add_argument("--random", type=float, help="the random policy's return, to normalise by")
-    p.add_argument("--below", type=float, default=0.5, help="count pi_k's evaluations below this fraction of the expert")
+    p.add_argument("--below", type=float, default=0.5,
+                   help="count pi_k's evaluations below this fraction of the expert")
     p.add_argument("--out", type=Path, required=True, help="path prefix of the .csv, .md and .png")
     args = p.parse_args()
     rows, curves, expert = [], {}, {}

@@ -115,10 +115,10 @@ class TrainConfig:
     the rest from its replay; the agent's reward relabels both (a learned reward pays the demonstrations what it
     pays any pair), rounded to the nearest pair and leaving at least one of each kind. 0.5 is RLPD's symmetric
     sampling (Ball et al. 2023); 0 turns it off. The policy still acts only by itself: the demonstrations help it
-    find what the reward pays, and are copied only through the actor's ``bc_weight``. In a pipeline run the demonstrations are the run's training
-    transitions, paid by D in the generator phase (``generator.demo_share``) and by r_phi in the IRL phase
-    (``policy.demo_share``); D and r_phi still train against the policy's own replay only. ``acganirl retrain
-    --demo-share`` sets it for a retrain."""
+    find what the reward pays, and are copied only through the actor's ``bc_weight``. In a pipeline run the
+    demonstrations are the run's training transitions, paid by D in the generator phase (``generator.demo_share``)
+    and by r_phi in the IRL phase (``policy.demo_share``); D and r_phi still train against the policy's own replay
+    only. ``acganirl retrain --demo-share`` sets it for a retrain."""
     progress: bool = True
     """Show a progress bar with interactions, steps/s and the last evaluation return."""
 
