@@ -6,11 +6,12 @@
         --out benchmarks/results/bc-filter/paper-hopper/holding
 
 Each ``--set`` is ``LABEL=STORE``: a folder of finished pipeline runs (``acganirl bench``'s store), of which the
-runs of ``--env`` are read. Per run, from its ``summary.json`` and the two phases' ``metrics.csv``: the generator's
-actor and pi_k first at the expert's return (the run's ``expert_return``), in interactions and in wall seconds from
-the start of the run (earlier phases' wall time included); pi_k's final (the mean of its last 5 evaluations), its
+runs of ``--env`` are read. Per run, from its ``summary.json`` and ``metrics.csv`` (read as ``side_by_side.py`` reads
+it): the generator's actor and pi_k first at the expert's return (the run's ``expert_return``), in interactions and in
+wall seconds from the start of the run; pi_k's final (the mean of its last 5 evaluations), its
 lowest evaluation after it first reached the expert, and how many of its evaluations are below ``--below`` of the
-expert. With ``--random R`` returns are normalised as the few-demo suite does, (R_run - R) / (expert - R).
+expert (in normalised units with ``--random R``, which normalises returns as the few-demo suite does,
+(R_run - R) / (expert - R)).
 Writes ``OUT.csv``, ``OUT.md`` and ``OUT.png`` (pi_k's evaluations against interactions, one panel per seed).
 """
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -27,29 +29,25 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).parent))
+from side_by_side import acganirl_curve  # noqa: E402
+
 from acganirl.tables import markdown_table  # noqa: E402
 
 
-def evaluations(path: Path) -> list[tuple[int, float, float]]:
-    """(interactions, evaluation return, the phase's wall seconds) of each evaluation in a phase's metrics.csv."""
-    with open(path, newline="") as f:
-        return [(int(r["interactions"]), float(r["eval_return_mean"]), float(r["wall_time_s"]))
-                for r in csv.DictReader(f) if r.get("eval_return_mean", "") not in ("", "nan")]
+def first_at(curve, target: float):
+    """(interactions, wall seconds from the run's start) of the curve's first evaluation at or above ``target``."""
+    return next(((int(i), round(s)) for i, r, s in curve if r >= target), (None, None))
 
 
-def first_at(curve, target: float, offset_s: float = 0.0):
-    return next(((i, round(offset_s + s)) for i, r, s in curve if r >= target), (None, None))
-
-
-def run_row(label: str, run: Path, random: float | None, below: float) -> tuple[dict, list]:
+def run_row(label: str, run: Path, random: float | None, below: float) -> tuple[dict, list, float]:
     summary = json.loads((run / "summary.json").read_text())
     expert = summary["expert_return"]
     scale = (lambda r: (r - random) / (expert - random)) if random is not None else (lambda r: r)
     shown = (lambda r: round(scale(r), 2)) if random is not None else round
-    generator, policy = evaluations(run / "generator" / "metrics.csv"), evaluations(run / "irl" / "metrics.csv")
-    phases = summary["wall_time_by_phase_s"]
+    generator, policy = acganirl_curve(run, "generator-only"), acganirl_curve(run, "ac-gan-irl")
     gen_at, gen_s = first_at(generator, expert)
-    pi_at, pi_s = first_at(policy, expert, phases["generator"] + phases["virtual"])
+    pi_at, pi_s = first_at(policy, expert)
     after = [r for i, r, _ in policy if pi_at is not None and i >= pi_at]
     last = [r for _, r, _ in policy[-5:]]
     row = {"setting": label, "seed": summary["seed"],
@@ -57,7 +55,7 @@ def run_row(label: str, run: Path, random: float | None, below: float) -> tuple[
            "pi_k_first_at_expert": pi_at, "pi_k_wall_s": pi_s,
            "pi_k_final_last5": shown(sum(last) / len(last)),
            "pi_k_lowest_after_reaching": shown(min(after)) if after else None,
-           f"pi_k_evaluations_below_{below:g}": sum(r < below * expert for _, r, _ in policy),
+           f"pi_k_evaluations_below_{below:g}": sum(scale(r) < below * scale(expert) for _, r, _ in policy),
            "pi_k_evaluations": len(policy), "whole_run_s": round(summary["wall_time_s"])}
     return row, [(i, scale(r)) for i, r, _ in policy], scale(expert)
 
@@ -74,6 +72,8 @@ def main() -> None:
     rows, curves, expert = [], {}, {}
     for spec in args.set:
         label, _, store = spec.partition("=")
+        if not label or not store:
+            raise SystemExit(f"--set takes LABEL=STORE, got {spec!r}")
         runs = sorted(r.parent for r in Path(store).glob(f"*-{args.env}-s*-*/summary.json"))
         if not runs:
             raise SystemExit(f"{store} has no finished {args.env} runs")
